@@ -75,7 +75,17 @@ fn print_report(report: &BakeReport) {
             },
         );
     }
-    eprintln!("wrote {} ({} bytes)", report.file.display(), report.bytes);
+    let t = &report.timings;
+    eprintln!(
+        "wrote {} ({} bytes) in {:.2} s: pose {:.2} s, compute {:.2} s, encode {:.2} s, write {:.2} s",
+        report.file.display(),
+        report.bytes,
+        t.total().as_secs_f64(),
+        t.pose.as_secs_f64(),
+        t.compute.as_secs_f64(),
+        t.encode.as_secs_f64(),
+        t.write.as_secs_f64()
+    );
 }
 
 fn main() -> ExitCode {

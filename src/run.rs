@@ -4,6 +4,7 @@
 //! meshes, the output path) against internal failures (writing the file).
 
 use std::path::{Path, PathBuf};
+use std::time::{Duration, Instant};
 
 use glam::{DVec2, DVec3};
 
@@ -68,6 +69,26 @@ pub struct BakeReport {
     pub file: PathBuf,
     pub bytes: u64,
     pub items: Vec<ItemReport>,
+    pub timings: Timings,
+}
+
+/// Where a bake's time went (wall clock).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct Timings {
+    /// Evaluating every frame's pose (all expressions at t).
+    pub pose: Duration,
+    /// The bakes and surface tessellations.
+    pub compute: Duration,
+    /// Choosing encodings and building the glTF document and its buffer.
+    pub encode: Duration,
+    /// Writing the files.
+    pub write: Duration,
+}
+
+impl Timings {
+    pub fn total(&self) -> Duration {
+        self.pose + self.compute + self.encode + self.write
+    }
 }
 
 /// The untextured surfaces are written this fraction of the scene's size behind the lit side,
@@ -116,17 +137,25 @@ pub fn bake_scene(scene: &Scene, options: &BakeOptions) -> Result<BakeReport, Ba
             message: "[[illusion]] and [[reflection]] bakes are not in this version yet; bake the [[projection]] tables only".into(),
         });
     }
+    let started = Instant::now();
     scene.check_frames()?;
     let poses: Vec<Pose> = (0..scene.output.frames)
         .into_par_iter()
         .map(|f| scene.pose(f))
         .collect::<Result<_, _>>()?;
-    let (export, items) = build_export(scene, &poses, options);
+    let mut timings = Timings {
+        pose: started.elapsed(),
+        ..Timings::default()
+    };
+    let (export, items) = build_export(scene, &poses, options, &mut timings);
     let stats = write_scene(&file, &export)?;
+    timings.encode += stats.encode_time;
+    timings.write = stats.write_time;
     Ok(BakeReport {
         file,
         bytes: stats.bytes,
         items,
+        timings,
     })
 }
 
@@ -392,7 +421,10 @@ fn build_export(
     scene: &Scene,
     poses: &[Pose],
     options: &BakeOptions,
+    timings: &mut Timings,
 ) -> (ExportScene, Vec<ItemReport>) {
+    let encode_started = Instant::now();
+    let mut compute = Duration::ZERO;
     let pose = &poses[0];
     let times: Vec<f64> = poses.iter().map(|p| p.t).collect();
     let mut export = ExportScene::default();
@@ -454,10 +486,12 @@ fn build_export(
     if scene.output.surfaces {
         for (i, def) in scene.surfaces.iter().enumerate() {
             let which: &[Pose] = if def.moves() { poses } else { &poses[..1] };
+            let computing = Instant::now();
             let frames: Vec<ExportMesh> = which
                 .par_iter()
                 .map(|p| surface_mesh(scene, p, i, scene_size))
                 .collect();
+            compute += computing.elapsed();
             encode_item(
                 &mut export,
                 &format!("surface:{}", def.name),
@@ -478,7 +512,9 @@ fn build_export(
             .iter()
             .map(|p| projection_input(scene, p, i, options))
             .collect();
+        let computing = Instant::now();
         let baked = bake_projection_clip(&inputs);
+        compute += computing.elapsed();
         let stats = clip_stats(&baked);
         let frames: Vec<ExportMesh> = baked
             .iter()
@@ -495,6 +531,8 @@ fn build_export(
     }
     export.generator_extras =
         Some(serde_json::json!({"slidecast": {"scene": scene.path.display().to_string()}}));
+    timings.compute += compute;
+    timings.encode += encode_started.elapsed().saturating_sub(compute);
     (export, items)
 }
 

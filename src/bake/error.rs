@@ -10,7 +10,9 @@
 use glam::{DVec2, DVec3};
 
 use crate::geom::Ray;
-use crate::surface::{IntersectMethod, PosedSurface, SurfaceParam, SurfacePoint};
+use crate::surface::{
+    IntersectMethod, PIN_RELATIVE_TOLERANCE, PosedSurface, SurfaceParam, SurfacePoint,
+};
 
 /// Barycentric sample points per triangle: the three edge midpoints, the centroid and the three
 /// points halfway between the centroid and the corners (the error of linear interpolation of a
@@ -30,6 +32,11 @@ pub const SAMPLES: [[f64; 3]; 7] = [
 /// triangle a micrometre off the surface would shift it by metres. There the true point is taken
 /// along the surface normal instead, which is what the eye sees of it at any other angle.
 pub const GRAZING_COSINE: f64 = 0.25;
+
+/// The true point of a sample is pinned to the eye's ray to this many texels (converted to world
+/// length by the triangle's own world-per-texel ratio). Off the ray by that much, the measured
+/// UV moves by at most this over the grazing cosine, 0.004 texels: far below any tolerance.
+pub const PROBE_PIN_TEXELS: f64 = 1e-3;
 
 /// A baked vertex: a point of the surface and the UV the bake gives it.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -66,6 +73,15 @@ impl<F: Fn(DVec3) -> Option<DVec2>> ErrorProbe<'_, F> {
     pub fn triangle(&self, v: [&UvVertex; 3], out: &mut [f64; 7]) -> TriangleError {
         let mut result = TriangleError::default();
         let all_flat = v.iter().all(|p| p.at.param == SurfaceParam::Flat);
+        // World length of one texel across this triangle, to set the pinning's accuracy.
+        let (world, texel) = (0..3).fold((0.0, 0.0), |(w, t), i| {
+            let (a, b) = (v[i], v[(i + 1) % 3]);
+            (
+                w + (a.at.point - b.at.point).length(),
+                t + ((a.uv - b.uv) * self.texels).length(),
+            )
+        });
+        let world_per_texel = (texel > 0.0 && world > 0.0).then(|| world / texel);
         for (k, w) in SAMPLES.iter().enumerate() {
             let shown = v[0].uv * w[0] + v[1].uv * w[1] + v[2].uv * w[2];
             let flat = v[0].at.point * w[0] + v[1].at.point * w[1] + v[2].at.point * w[2];
@@ -86,21 +102,57 @@ impl<F: Fn(DVec3) -> Option<DVec2>> ErrorProbe<'_, F> {
                 result.max = result.max.max(e);
                 continue;
             }
-            let guess = self
-                .surface
-                .blend(&[(&v[0].at, w[0]), (&v[1].at, w[1]), (&v[2].at, w[2])]);
+            let weighted = [(&v[0].at, w[0]), (&v[1].at, w[1]), (&v[2].at, w[2])];
             let view = flat - self.eye;
-            let grazing = view.normalize_or_zero().dot(guess.normal).abs() < GRAZING_COSINE;
-            let (origin, dir) = if grazing {
-                (flat, guess.normal)
-            } else {
-                (self.eye, view)
-            };
-            let truth = match self.surface.pin_to_line(origin, dir, &guess) {
-                Some((_, q)) => q.point,
+            let truth = match self.surface.blend_param(&weighted) {
+                // The common case: Newton from the blended parameter, to a thousandth of a texel.
+                Some(param) => {
+                    let normal =
+                        (v[0].at.normal * w[0] + v[1].at.normal * w[1] + v[2].at.normal * w[2])
+                            .normalize_or(v[0].at.normal);
+                    let grazing = view.normalize_or_zero().dot(normal).abs() < GRAZING_COSINE;
+                    let (origin, dir) = if grazing {
+                        (flat, normal)
+                    } else {
+                        (self.eye, view)
+                    };
+                    let tolerance = match world_per_texel {
+                        Some(r) => PROBE_PIN_TEXELS * r,
+                        None => PIN_RELATIVE_TOLERANCE * self.surface.scale(),
+                    };
+                    self.surface
+                        .pin_patch_to_line(origin, dir, param, flat, tolerance)
+                        .map(|(_, q)| q.point)
+                        .or_else(|| {
+                            result.fallbacks += 1;
+                            self.surface
+                                .eval(
+                                    SurfaceParam::Patch {
+                                        patch: param.0,
+                                        uv: param.1,
+                                    },
+                                    flat,
+                                    normal,
+                                )
+                                .map(|q| q.point)
+                        })
+                        .unwrap_or(flat)
+                }
                 None => {
-                    result.fallbacks += 1;
-                    guess.point
+                    let guess = self.surface.blend(&weighted);
+                    let grazing = view.normalize_or_zero().dot(guess.normal).abs() < GRAZING_COSINE;
+                    let (origin, dir) = if grazing {
+                        (flat, guess.normal)
+                    } else {
+                        (self.eye, view)
+                    };
+                    match self.surface.pin_to_line(origin, dir, &guess) {
+                        Some((_, q)) => q.point,
+                        None => {
+                            result.fallbacks += 1;
+                            guess.point
+                        }
+                    }
                 }
             };
             let e = match (self.exact_uv)(truth) {

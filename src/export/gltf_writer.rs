@@ -110,11 +110,13 @@ pub fn write_scene(path: &Path, scene: &ExportScene) -> Result<WriteStats, Expor
         .map(|s| s.to_string_lossy().into_owned())
         .unwrap_or_else(|| "scene".to_owned());
     let dir = path.parent().map(Path::to_path_buf).unwrap_or_default();
+    let started = std::time::Instant::now();
     let built = build(scene, format, &stem)?;
     let json_bytes =
         serde_json::to_vec(&built.root).map_err(|e| ExportError::Internal(e.to_string()))?;
 
     let mut stats = built.stats;
+    let encoded = std::time::Instant::now();
     let mut staging = Staging::new();
     let mut aux: Vec<(PathBuf, u64)> = Vec::new();
     let main_bytes = match format {
@@ -136,6 +138,8 @@ pub fn write_scene(path: &Path, scene: &ExportScene) -> Result<WriteStats, Expor
     };
     staging.stage(path, &main_bytes)?;
     staging.commit()?;
+    stats.encode_time = encoded - started;
+    stats.write_time = encoded.elapsed();
     stats.files.push(path.to_path_buf());
     stats.bytes = main_bytes.len() as u64;
     for (p, n) in aux {

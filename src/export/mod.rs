@@ -188,6 +188,10 @@ pub struct WriteStats {
     pub skipped_meshes: Vec<String>,
     /// Triangles dropped because they repeat a vertex index.
     pub dropped_triangles: usize,
+    /// Time spent building the document and its binary buffer (glTF JSON, accessors, GLB).
+    pub encode_time: std::time::Duration,
+    /// Time spent writing the files (temporary files, then renamed into place).
+    pub write_time: std::time::Duration,
 }
 
 /// Why a scene could not be written. Every variant but [`ExportError::Io`] and

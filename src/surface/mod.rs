@@ -241,6 +241,64 @@ impl PosedSurface {
             })
     }
 
+    /// The patch parameter [`Self::blend`] would evaluate at, without evaluating the surface
+    /// there: the kind's own inverse of the straight blend, else the mean parameter of points on
+    /// one patch; `None` where neither applies (flat faces, points on different patches).
+    pub fn blend_param(&self, points: &[(&SurfacePoint, f64)]) -> Option<(u32, DVec2)> {
+        let flat = points
+            .iter()
+            .fold(DVec3::ZERO, |acc, (p, w)| acc + p.point * *w);
+        if let Some(SurfaceParam::Patch { patch, uv }) =
+            self.local.param_of(self.transform.inverse_point(flat))
+        {
+            return Some((patch, uv));
+        }
+        let patch = common_patch(points.iter().map(|(p, _)| *p))?;
+        let uv = points
+            .iter()
+            .fold(DVec2::ZERO, |acc, (p, w)| match p.param {
+                SurfaceParam::Patch { uv, .. } => acc + uv * *w,
+                SurfaceParam::Flat => acc,
+            });
+        Some((patch, uv))
+    }
+
+    /// The point where the line `origin + s * dir` meets patch `patch` near parameter `uv`,
+    /// by Newton from there, stopping once the point is within `tolerance` (world units) of the
+    /// line: [`Self::pin_to_line`] for callers that need a chosen accuracy rather than full
+    /// precision (the error probe needs a thousandth of a texel, two evaluations where full
+    /// precision takes four or five). `s` starts at the foot of `near` on the line.
+    pub fn pin_patch_to_line(
+        &self,
+        origin: DVec3,
+        dir: DVec3,
+        (patch, uv): (u32, DVec2),
+        near: DVec3,
+        tolerance: f64,
+    ) -> Option<(f64, SurfacePoint)> {
+        let dd = dir.length_squared();
+        if !(dd > 0.0 && tolerance > 0.0) {
+            return None;
+        }
+        let s0 = (near - origin).dot(dir) / dd;
+        let (s, uv, p) = newton_pin(
+            |uv| self.eval_patch(patch, uv),
+            origin,
+            dir,
+            uv,
+            s0,
+            tolerance,
+        )?;
+        Some((
+            s,
+            SurfacePoint {
+                point: p.point,
+                normal: p.normal,
+                param: SurfaceParam::Patch { patch, uv },
+            },
+        ))
+    }
+
     /// The point where the line `origin + s * dir` meets the surface near `guess`: Newton on
     /// `S(u, v) = origin + s dir` from the guess's parameter, or the exact line-face
     /// intersection for flat faces (`guess` must then be on the face, with its normal).
