@@ -25,55 +25,47 @@ pub enum VertexKey {
 /// A lit triangle with its vertices' keys.
 pub type Piece = [(VertexKey, UvVertex); 3];
 
-/// Pieces of one working triangle and their largest error.
-#[derive(Clone, Debug, Default)]
-pub struct Pieces {
-    pub pieces: Vec<Piece>,
-    /// Sample errors of all pieces, texels.
-    pub samples: Vec<f64>,
-    pub max_error: f64,
-    pub fallbacks: u64,
-    /// The triangle is crossed by a border.
-    pub border: bool,
-}
-
-/// Builds the output mesh from all pieces.
-pub fn assemble(all: &[&Pieces], light: DVec3, brightness: f64, mut stats: BakeStats) -> BakedMesh {
+/// Builds the output mesh from all pieces of one frame, with the error summary of their
+/// `samples` (texels) and the count of samples that fell back.
+pub fn assemble(
+    pieces: &[Piece],
+    samples: &mut [f64],
+    fallbacks: u64,
+    light: DVec3,
+    brightness: f64,
+    mut stats: BakeStats,
+) -> BakedMesh {
     let mut index: HashMap<VertexKey, u32> = HashMap::default();
     let mut mesh = BakedMesh::default();
-    let mut samples = Vec::new();
-    for p in all {
-        samples.extend_from_slice(&p.samples);
-        stats.error_fallbacks += p.fallbacks;
-        for piece in &p.pieces {
-            let ids = piece.map(|(key, v)| {
-                *index.entry(key).or_insert_with(|| {
-                    let mut v = v;
-                    if v.at.normal.dot(light - v.at.point) < 0.0 {
-                        v.at.normal = -v.at.normal;
-                    }
-                    mesh.vertices.push(v);
-                    mesh.shade.push(shade(brightness, light, &v.at));
-                    mesh.vertices.len() as u32 - 1
-                })
-            });
-            if ids[0] == ids[1] || ids[1] == ids[2] || ids[2] == ids[0] {
-                continue;
-            }
-            let [a, b, c] = ids.map(|i| mesh.vertices[i as usize].at);
-            let face = (b.point - a.point).cross(c.point - a.point);
-            if face.length_squared() == 0.0 {
-                continue;
-            }
-            let normals = a.normal + b.normal + c.normal;
-            mesh.triangles.push(if face.dot(normals) >= 0.0 {
-                ids
-            } else {
-                [ids[0], ids[2], ids[1]]
-            });
+    stats.error_fallbacks += fallbacks;
+    for piece in pieces {
+        let ids = piece.map(|(key, v)| {
+            *index.entry(key).or_insert_with(|| {
+                let mut v = v;
+                if v.at.normal.dot(light - v.at.point) < 0.0 {
+                    v.at.normal = -v.at.normal;
+                }
+                mesh.vertices.push(v);
+                mesh.shade.push(shade(brightness, light, &v.at));
+                mesh.vertices.len() as u32 - 1
+            })
+        });
+        if ids[0] == ids[1] || ids[1] == ids[2] || ids[2] == ids[0] {
+            continue;
         }
+        let [a, b, c] = ids.map(|i| mesh.vertices[i as usize].at);
+        let face = (b.point - a.point).cross(c.point - a.point);
+        if face.length_squared() == 0.0 {
+            continue;
+        }
+        let normals = a.normal + b.normal + c.normal;
+        mesh.triangles.push(if face.dot(normals) >= 0.0 {
+            ids
+        } else {
+            [ids[0], ids[2], ids[1]]
+        });
     }
-    let (max, p99) = summarize(&mut samples);
+    let (max, p99) = summarize(samples);
     stats.error_max = max;
     stats.error_p99 = p99;
     stats.triangles = mesh.triangles.len();

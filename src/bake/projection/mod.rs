@@ -21,7 +21,7 @@ use super::{BakeStats, BakedMesh};
 use crate::geom::SlideFrame;
 use crate::scene::ProjectionMethod;
 use crate::surface::{IntersectMethod, PosedSurface};
-use assemble::{Piece, Pieces};
+use assemble::{Piece, assemble};
 
 /// Refinement stops splitting a triangle whose longest edge is below this many texels (its
 /// error is then counted as unconverged if still above the tolerance).
@@ -97,6 +97,9 @@ trait Working: Sync {
     fn frames(&self) -> usize {
         1
     }
+    /// Keep each probed frame's pieces for assembly (where making them costs rays) rather than
+    /// rebuilding them from the working mesh.
+    const KEEP_PIECES: bool = false;
     /// Per-edge work for the edges of `tris` not seen before (break searches).
     fn prepare(&mut self, tris: &[[u32; 3]], stats: &mut BakeStats);
     /// The lit pieces of a working triangle in a frame, and whether a border crosses it.
@@ -126,15 +129,135 @@ fn grid_triangles(nu: u32, nv: u32) -> Vec<[u32; 3]> {
     tris
 }
 
+/// What the refinement keeps of one working triangle between rounds: its error summary and
+/// sample errors per probed frame, not its pieces (the slide method rebuilds those from the
+/// vertices' hits at assembly, so a long clip does not hold every frame's pieces at once).
+#[derive(Clone, Debug, Default)]
+struct Probed {
+    /// Largest sample error over the frames probed, texels.
+    max_error: f64,
+    /// A border crosses the triangle in some probed frame.
+    border: bool,
+    /// Sample errors (texels; f32, they are only summarized), frame after frame in probe order.
+    samples: Vec<f32>,
+    /// Per probed frame (in probe order): where its samples end, and its fallback count.
+    ends: Vec<(u32, u32)>,
+    /// Per probed frame, the pieces, where [`Working::KEEP_PIECES`] asks for them.
+    kept: Vec<Vec<Piece>>,
+}
+
+impl Probed {
+    fn frames_probed(&self) -> usize {
+        self.ends.len()
+    }
+
+    /// The samples and fallbacks of the `k`-th probed frame.
+    fn frame(&self, k: usize) -> (&[f32], u32) {
+        let start = if k == 0 { 0 } else { self.ends[k - 1].0 };
+        let (end, fallbacks) = self.ends[k];
+        (&self.samples[start as usize..end as usize], fallbacks)
+    }
+}
+
+/// The order frames are probed in: each prefix spread over the clip (0, n/2, n/4, 3n/4, ...,
+/// bit-reversed), so a triangle that is over the tolerance somewhere is usually caught within a
+/// few frames and split without probing the rest.
+fn probe_order(n: usize) -> Vec<usize> {
+    let bits = usize::BITS - n.saturating_sub(1).leading_zeros();
+    (0..1usize << bits)
+        .map(|k| {
+            if bits == 0 {
+                0
+            } else {
+                k.reverse_bits() >> (usize::BITS - bits)
+            }
+        })
+        .filter(|&f| f < n)
+        .collect()
+}
+
+/// Measures the working triangle `t` in the frames `order[from..]`, appending to `into`;
+/// stops after a frame that puts it over `stop_above` (it will be split).
+fn probe_frames<W: Working, F: Fn(DVec3) -> Option<DVec2>>(
+    w: &W,
+    t: [u32; 3],
+    probes: &[ErrorProbe<F>],
+    order: &[usize],
+    into: &mut Probed,
+    stop_above: Option<f64>,
+) {
+    let mut buf = [0.0; 7];
+    for &f in &order[into.frames_probed()..] {
+        let (pieces, border) = w.pieces(t, f);
+        into.border |= border;
+        let mut fallbacks = 0;
+        for piece in &pieces {
+            let e = probes[f].triangle([&piece[0].1, &piece[1].1, &piece[2].1], &mut buf);
+            into.samples.extend(buf.iter().map(|&x| x as f32));
+            into.max_error = into.max_error.max(e.max);
+            fallbacks += e.fallbacks;
+        }
+        into.ends.push((into.samples.len() as u32, fallbacks));
+        if W::KEEP_PIECES {
+            into.kept.push(pieces);
+        }
+        if stop_above.is_some_and(|tol| into.max_error > tol) {
+            break;
+        }
+    }
+}
+
+/// The outcome of [`refine_loop`]: the final working triangles and what was measured of them.
+struct Refined {
+    tris: Vec<[u32; 3]>,
+    probed: Vec<Probed>,
+    /// `position[f]`: where frame `f` stands in the probe order.
+    position: Vec<usize>,
+}
+
+impl Refined {
+    /// Frame `f`'s mesh: every working triangle's pieces (kept, or rebuilt by `w`), merged.
+    fn assemble<W: Working>(
+        &self,
+        w: &W,
+        f: usize,
+        light: DVec3,
+        brightness: f64,
+        stats: BakeStats,
+    ) -> BakedMesh {
+        let k = self.position[f];
+        let mut pieces = Vec::with_capacity(self.tris.len());
+        let mut samples = Vec::with_capacity(self.tris.len() * 7);
+        let mut fallbacks = 0u64;
+        for (t, p) in self.tris.iter().zip(&self.probed) {
+            let (s, fb) = p.frame(k);
+            samples.extend(s.iter().map(|&x| x as f64));
+            fallbacks += fb as u64;
+            if W::KEEP_PIECES {
+                pieces.extend_from_slice(&p.kept[k]);
+            } else {
+                pieces.extend(w.pieces(*t, f).0);
+            }
+        }
+        assemble(&pieces, &mut samples, fallbacks, light, brightness, stats)
+    }
+
+    /// Working triangles crossed by a border in some frame.
+    fn border_triangles(&self) -> usize {
+        self.probed.iter().filter(|p| p.border).count()
+    }
+}
+
 /// Refines until every working triangle's pieces are within the tolerance in every frame (or a
-/// limit stops it), returning, per frame, the final pieces of every working triangle. `inputs`
-/// has one entry per frame of the working mesh; refinement settings come from the first.
+/// limit stops it). `inputs` has one entry per frame of the working mesh; refinement settings
+/// come from the first. A triangle is probed frame by frame in [`probe_order`] and, once over
+/// the tolerance in one frame, not in the others when it is certain to be split this round.
 fn refine_loop<W: Working>(
     work: &mut W,
     mut tris: Vec<[u32; 3]>,
     inputs: &[ProjectionInput],
     stats: &mut BakeStats,
-) -> Vec<Vec<Pieces>> {
+) -> Refined {
     let settings = &inputs[0];
     let probes: Vec<_> = inputs
         .iter()
@@ -147,58 +270,41 @@ fn refine_loop<W: Working>(
         })
         .collect();
     debug_assert_eq!(probes.len(), work.frames());
-    // Per working triangle: its pieces in each frame.
-    let mut cache: HashMap<[u32; 3], Vec<Pieces>> = HashMap::default();
-    let worst = |p: &[Pieces]| p.iter().map(|p| p.max_error).fold(0.0, f64::max);
-    let border = |p: &[Pieces]| p.iter().any(|p| p.border);
+    let order = probe_order(probes.len());
+    let mut cache: HashMap<[u32; 3], Probed> = HashMap::default();
     loop {
         work.prepare(&tris, stats);
+        let w: &W = work;
+        let len = |a: u32, b: u32| w.length(a, b);
+        let longest = |t: &[u32; 3]| edges(*t).iter().map(|e| len(e.0, e.1)).fold(0.0, f64::max);
+        // This round will split what is over the tolerance (and long enough) unless a limit
+        // ends refinement first.
+        let splits = settings.refine && stats.rounds < MAX_ROUNDS && tris.len() < MAX_TRIANGLES;
         let todo: Vec<[u32; 3]> = tris
             .iter()
             .copied()
             .filter(|t| !cache.contains_key(t))
             .collect();
-        let w: &W = work;
-        let made: Vec<([u32; 3], Vec<Pieces>)> = todo
+        let made: Vec<([u32; 3], Probed)> = todo
             .par_iter()
             .map(|&t| {
-                let frames = probes
-                    .iter()
-                    .enumerate()
-                    .map(|(f, probe)| {
-                        let (pieces, border) = w.pieces(t, f);
-                        let mut p = Pieces {
-                            border,
-                            ..Pieces::default()
-                        };
-                        let mut buf = [0.0; 7];
-                        for piece in &pieces {
-                            let e =
-                                probe.triangle([&piece[0].1, &piece[1].1, &piece[2].1], &mut buf);
-                            p.samples.extend_from_slice(&buf);
-                            p.max_error = p.max_error.max(e.max);
-                            p.fallbacks += e.fallbacks as u64;
-                        }
-                        p.pieces = pieces;
-                        p
-                    })
-                    .collect();
-                (t, frames)
+                let stop = (splits && longest(&t) > MIN_EDGE_TEXELS).then_some(settings.tolerance);
+                let mut p = Probed::default();
+                probe_frames(w, t, &probes, &order, &mut p, stop);
+                (t, p)
             })
             .collect();
         cache.extend(made);
 
-        let len = |a: u32, b: u32| w.length(a, b);
-        let longest = |t: &[u32; 3]| edges(*t).iter().map(|e| len(e.0, e.1)).fold(0.0, f64::max);
         let over: Vec<bool> = tris
             .iter()
-            .map(|t| worst(&cache[t]) > settings.tolerance)
+            .map(|t| cache[t].max_error > settings.tolerance)
             .collect();
         let marked: Vec<bool> = tris
             .iter()
             .zip(&over)
             .map(|(t, &over)| {
-                let crossed = border(&cache[t]);
+                let crossed = cache[t].border;
                 if !over && !crossed {
                     return false;
                 }
@@ -206,11 +312,7 @@ fn refine_loop<W: Working>(
                 (over && l > MIN_EDGE_TEXELS) || (crossed && l > BORDER_EDGE_TEXELS)
             })
             .collect();
-        if !settings.refine
-            || stats.rounds >= MAX_ROUNDS
-            || tris.len() >= MAX_TRIANGLES
-            || !marked.iter().any(|m| *m)
-        {
+        if !splits || !marked.iter().any(|m| *m) {
             stats.unconverged = over.iter().filter(|o| **o).count();
             break;
         }
@@ -225,17 +327,24 @@ fn refine_loop<W: Working>(
         cache.retain(|t, _| keep.contains(t));
         tris = next;
     }
-    let frames = probes.len();
-    let mut per_frame: Vec<Vec<Pieces>> = (0..frames)
-        .map(|_| Vec::with_capacity(tris.len()))
+    let mut probed: Vec<Probed> = tris
+        .iter()
+        .map(|t| cache.remove(t).unwrap_or_default())
         .collect();
-    for t in &tris {
-        let pieces = cache
-            .remove(t)
-            .unwrap_or_else(|| vec![Pieces::default(); frames]);
-        for (f, p) in pieces.into_iter().enumerate() {
-            per_frame[f].push(p);
-        }
+    // Only triangles certain to be split stop early, so the final ones are normally complete;
+    // finish any that are not.
+    probed
+        .par_iter_mut()
+        .zip(&tris)
+        .filter(|(p, _)| p.frames_probed() < order.len())
+        .for_each(|(p, t)| probe_frames(&*work, *t, &probes, &order, p, None));
+    let mut position = vec![0; order.len()];
+    for (k, &f) in order.iter().enumerate() {
+        position[f] = k;
     }
-    per_frame
+    Refined {
+        tris,
+        probed,
+        position,
+    }
 }

@@ -14,7 +14,7 @@ use rustc_hash::FxHashMap as HashMap;
 use glam::DVec2;
 use rayon::prelude::*;
 
-use super::assemble::{Piece, Pieces, VertexKey, assemble};
+use super::assemble::{Piece, VertexKey};
 use super::{ProjectionInput, Working, grid_triangles, refine_loop};
 use crate::bake::error::UvVertex;
 use crate::bake::refine::{EdgeKey, edge_key, edges};
@@ -365,15 +365,13 @@ pub fn bake_clip(inputs: &[ProjectionInput]) -> Vec<BakedMesh> {
         .collect();
     stats.rays += (work.verts.len() * inputs.len()) as u64;
     let tris = grid_triangles(nu, nv);
-    let per_frame = refine_loop(&mut work, tris, inputs, &mut stats);
-    per_frame
-        .iter()
-        .enumerate()
-        .map(|(f, pieces)| {
+    let refined = refine_loop(&mut work, tris, inputs, &mut stats);
+    (0..inputs.len())
+        .into_par_iter()
+        .map(|f| {
             let mut s = stats.clone();
             s.missed_rays = work.verts.iter().filter(|v| v.hits[f].is_none()).count() as u64;
-            let all: Vec<&Pieces> = pieces.iter().collect();
-            assemble(&all, inputs[f].light, inputs[f].brightness, s)
+            refined.assemble(&work, f, inputs[f].light, inputs[f].brightness, s)
         })
         .collect()
 }

@@ -15,7 +15,7 @@ use std::sync::atomic::{AtomicU64, Ordering};
 use glam::{DVec2, DVec3};
 use rayon::prelude::*;
 
-use super::assemble::{Piece, Pieces, VertexKey, assemble};
+use super::assemble::{Piece, VertexKey};
 use super::{ProjectionInput, SAME_POINT_RELATIVE, Working, refine_loop};
 use crate::bake::clip::{RECTANGLE, beyond_slide, plane_crossing};
 use crate::bake::error::UvVertex;
@@ -406,6 +406,8 @@ impl SurfaceWork<'_, '_> {
 }
 
 impl Working for SurfaceWork<'_, '_> {
+    const KEEP_PIECES: bool = true;
+
     fn prepare(&mut self, _tris: &[[u32; 3]], _stats: &mut BakeStats) {}
 
     fn pieces(&self, t: [u32; 3], _frame: usize) -> (Vec<Piece>, bool) {
@@ -470,15 +472,13 @@ pub fn bake(input: &ProjectionInput) -> BakedMesh {
             lit: work.lit(at.point),
         })
         .collect();
-    let pieces = refine_loop(
+    let refined = refine_loop(
         &mut work,
         tess.triangles,
         std::slice::from_ref(input),
         &mut stats,
-    )
-    .remove(0);
+    );
     stats.rays = work.rays.load(Ordering::Relaxed);
-    stats.border_edges = pieces.iter().filter(|p| p.border).count();
-    let all: Vec<&Pieces> = pieces.iter().collect();
-    assemble(&all, input.light, input.brightness, stats)
+    stats.border_edges = refined.border_triangles();
+    refined.assemble(&work, 0, input.light, input.brightness, stats)
 }
