@@ -95,6 +95,7 @@ fn input(surface: &PosedSurface, shadows: bool) -> ProjectionInput<'_> {
         brightness: 0.3,
         tolerance: 0.5,
         refine: true,
+        progress: &slidecast::progress::Silent,
     }
 }
 

@@ -3,12 +3,84 @@
 //! Exit codes: 0 success, 1 internal failure (e.g. the output could not be written), 2 bad input
 //! (scene, image, mesh, flag).
 
+use std::io::IsTerminal;
 use std::path::PathBuf;
 use std::process::ExitCode;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::time::{Duration, Instant};
 
 use clap::{Parser, Subcommand};
+use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 
-use slidecast::run::{BakeOptions, BakeReport, bake_scene, load};
+use slidecast::progress::Progress;
+use slidecast::run::{BakeOptions, BakeReport, bake_scene_watched, load};
+
+/// The bar appears only once a bake has run this long (short bakes print just their report).
+const BAR_DELAY: Duration = Duration::from_millis(400);
+
+/// A progress bar on stderr, drawn only when stderr is a terminal and the bake is not quick.
+struct Bar {
+    bar: ProgressBar,
+    started: Instant,
+    wanted: bool,
+    shown: AtomicBool,
+}
+
+impl Bar {
+    fn new(wanted: bool) -> Bar {
+        let bar = ProgressBar::with_draw_target(Some(0), ProgressDrawTarget::hidden());
+        bar.set_style(
+            ProgressStyle::with_template("{spinner} [{elapsed}] {bar:24} {pos}/{len} items  {msg}")
+                .expect("a valid template")
+                .progress_chars("=> "),
+        );
+        Bar {
+            bar,
+            started: Instant::now(),
+            wanted: wanted && std::io::stderr().is_terminal(),
+            shown: AtomicBool::new(false),
+        }
+    }
+
+    fn show_if_slow(&self) {
+        if self.wanted
+            && self.started.elapsed() >= BAR_DELAY
+            && !self.shown.swap(true, Ordering::Relaxed)
+        {
+            self.bar.set_draw_target(ProgressDrawTarget::stderr());
+            self.bar.enable_steady_tick(Duration::from_millis(120));
+        }
+    }
+
+    fn finish(&self) {
+        self.bar.finish_and_clear();
+    }
+}
+
+impl Progress for Bar {
+    fn start(&self, items: usize) {
+        self.bar.set_length(items as u64);
+    }
+    fn item(&self, node: &str, frames: usize) {
+        self.bar.set_message(if frames > 1 {
+            format!("{node} over {frames} frames")
+        } else {
+            node.to_string()
+        });
+        self.show_if_slow();
+    }
+    fn round(&self, round: u32, triangles: usize) {
+        let message = self.bar.message();
+        let node = message.split(": round").next().unwrap_or_default();
+        self.bar
+            .set_message(format!("{node}: round {round}, {triangles} triangles"));
+        self.show_if_slow();
+    }
+    fn item_done(&self) {
+        self.bar.inc(1);
+        self.show_if_slow();
+    }
+}
 
 #[derive(Parser)]
 #[command(
@@ -111,7 +183,10 @@ fn main() -> ExitCode {
                     return ExitCode::from(2);
                 }
             };
-            match bake_scene(&scene, &BakeOptions { output, no_refine }) {
+            let bar = Bar::new(!quiet);
+            let result = bake_scene_watched(&scene, &BakeOptions { output, no_refine }, &bar);
+            bar.finish();
+            match result {
                 Ok(report) => {
                     if !quiet {
                         print_report(&report);

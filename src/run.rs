@@ -14,6 +14,7 @@ use crate::export::{
     ExportCamera, ExportError, ExportImage, ExportLight, ExportMaterial, ExportMesh, ExportScene,
     MorphTrack, NodeTrack, write_scene,
 };
+use crate::progress::{Progress, Silent};
 use crate::scene::pose::Pose;
 use crate::scene::{Scene, SceneError};
 use rayon::prelude::*;
@@ -118,6 +119,15 @@ fn surface_backoff(
 
 /// Bakes a checked scene and writes its glTF.
 pub fn bake_scene(scene: &Scene, options: &BakeOptions) -> Result<BakeReport, BakeError> {
+    bake_scene_watched(scene, options, &Silent)
+}
+
+/// [`bake_scene`], telling `progress` how it goes.
+pub fn bake_scene_watched(
+    scene: &Scene,
+    options: &BakeOptions,
+    progress: &dyn Progress,
+) -> Result<BakeReport, BakeError> {
     let file = options
         .output
         .clone()
@@ -147,7 +157,7 @@ pub fn bake_scene(scene: &Scene, options: &BakeOptions) -> Result<BakeReport, Ba
         pose: started.elapsed(),
         ..Timings::default()
     };
-    let (export, items) = build_export(scene, &poses, options, &mut timings);
+    let (export, items) = build_export(scene, &poses, options, progress, &mut timings);
     let stats = write_scene(&file, &export)?;
     timings.encode += stats.encode_time;
     timings.write = stats.write_time;
@@ -165,6 +175,17 @@ pub fn projection_input<'a>(
     pose: &'a Pose,
     index: usize,
     options: &BakeOptions,
+) -> ProjectionInput<'a> {
+    projection_input_watched(scene, pose, index, options, &Silent)
+}
+
+/// [`projection_input`] whose refinement rounds are told to `progress`.
+pub fn projection_input_watched<'a>(
+    scene: &Scene,
+    pose: &'a Pose,
+    index: usize,
+    options: &BakeOptions,
+    progress: &'a dyn Progress,
 ) -> ProjectionInput<'a> {
     let p = &scene.projections[index];
     let projector = &pose.projectors[p.projector];
@@ -185,6 +206,7 @@ pub fn projection_input<'a>(
         brightness: p.brightness.expr.eval(&[pose.t]),
         tolerance: scene.output.tolerance,
         refine: !options.no_refine,
+        progress,
     }
 }
 
@@ -421,6 +443,7 @@ fn build_export(
     scene: &Scene,
     poses: &[Pose],
     options: &BakeOptions,
+    progress: &dyn Progress,
     timings: &mut Timings,
 ) -> (ExportScene, Vec<ItemReport>) {
     let encode_started = Instant::now();
@@ -483,9 +506,16 @@ fn build_export(
         .fold(crate::geom::Aabb::EMPTY, |b, s| b.union(s.bounds()))
         .diagonal();
     let mut items = Vec::new();
+    let surfaces = if scene.output.surfaces {
+        scene.surfaces.len()
+    } else {
+        0
+    };
+    progress.start(scene.projections.len() + surfaces);
     if scene.output.surfaces {
         for (i, def) in scene.surfaces.iter().enumerate() {
             let which: &[Pose] = if def.moves() { poses } else { &poses[..1] };
+            progress.item(&format!("surface:{}", def.name), which.len());
             let computing = Instant::now();
             let frames: Vec<ExportMesh> = which
                 .par_iter()
@@ -498,6 +528,7 @@ fn build_export(
                 frames,
                 &times,
             );
+            progress.item_done();
         }
     }
     for i in 0..scene.projections.len() {
@@ -508,9 +539,10 @@ fn build_export(
             || scene.projector_moves(def.projector)
             || def.brightness.moves();
         let which: &[Pose] = if moves { poses } else { &poses[..1] };
+        progress.item(&node, which.len());
         let inputs: Vec<ProjectionInput> = which
             .iter()
-            .map(|p| projection_input(scene, p, i, options))
+            .map(|p| projection_input_watched(scene, p, i, options, progress))
             .collect();
         let computing = Instant::now();
         let baked = bake_projection_clip(&inputs);
@@ -521,6 +553,7 @@ fn build_export(
             .map(|m| projection_mesh(&node, m, slide, &stats))
             .collect();
         let encoding = encode_item(&mut export, &node, frames, &times);
+        progress.item_done();
         items.push(ItemReport {
             node,
             stats,
