@@ -426,6 +426,7 @@ fn clip_stats(frames: &[BakedMesh]) -> BakeStats {
     for f in &frames[1..] {
         if independent {
             s.rays += f.stats.rays;
+            s.single_hit_frames += f.stats.single_hit_frames;
             s.rounds = s.rounds.max(f.stats.rounds);
         }
         s.error_max = s.error_max.max(f.stats.error_max);
@@ -583,6 +584,7 @@ pub fn item_extras(kind: &str, s: &BakeStats) -> serde_json::Value {
         "unconverged_triangles": s.unconverged,
         "error_fallbacks": s.error_fallbacks,
         "border_edges": s.border_edges,
+        "single_hit_frames": s.single_hit_frames,
     }})
 }
 

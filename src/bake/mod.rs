@@ -52,6 +52,10 @@ pub struct BakeStats {
     pub error_fallbacks: u64,
     /// Edges where the picture breaks (shadow border, silhouette, miss) and was split exactly.
     pub border_edges: usize,
+    /// Frames in which it was proven that the lamp's rays meet the surface at most once, so no
+    /// shadow rays were traced and no break searched between rays that surely hit
+    /// ([`crate::surface::single_hit`]).
+    pub single_hit_frames: usize,
 }
 
 /// `g = brightness + |l . n| (1 - brightness)`, the thesis's shading, with `l` the unit

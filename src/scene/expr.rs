@@ -56,6 +56,7 @@
 //! * [`Expr::eval`] returns whatever IEEE arithmetic gives (possibly NaN or infinite);
 //!   [`Expr::eval_checked`] returns `None` for non-finite results.
 
+use super::interval::Interval;
 use std::fmt;
 use std::sync::Arc;
 
@@ -1613,6 +1614,51 @@ pub struct Expr {
     program: Program,
 }
 
+/// Interval evaluation of a syntax tree (the inclusion property holds node by node).
+fn node_bounds(n: &Node, boxes: &[Interval]) -> Interval {
+    match n {
+        Const(x) => Interval::point(*x),
+        Var(i) => boxes.get(*i).copied().unwrap_or(Interval::ENTIRE),
+        Neg(a) => node_bounds(a, boxes).neg(),
+        Add(a, b) => node_bounds(a, boxes).add(node_bounds(b, boxes)),
+        Sub(a, b) => node_bounds(a, boxes).sub(node_bounds(b, boxes)),
+        Mul(a, b) if a == b => node_bounds(a, boxes).powi(2),
+        Mul(a, b) => node_bounds(a, boxes).mul(node_bounds(b, boxes)),
+        Div(a, b) => node_bounds(a, boxes).div(node_bounds(b, boxes)),
+        Pow(a, b) => node_bounds(a, boxes).pow(node_bounds(b, boxes)),
+        PowI(a, k) => node_bounds(a, boxes).powi(*k),
+        F1(f, a) => {
+            let a = node_bounds(a, boxes);
+            match f {
+                Func1::Sin => a.sin(),
+                Func1::Cos => a.cos(),
+                Func1::Tan => a.tan(),
+                Func1::Asin => a.asin(),
+                Func1::Acos => a.acos(),
+                Func1::Atan => a.atan(),
+                Func1::Sinh => a.sinh(),
+                Func1::Cosh => a.cosh(),
+                Func1::Tanh => a.tanh(),
+                Func1::Exp => a.exp(),
+                Func1::Ln => a.ln(),
+                Func1::Log10 => a.log10(),
+                Func1::Sqrt => a.sqrt(),
+                Func1::Abs => a.abs(),
+                Func1::Sign => a.sign(),
+                Func1::Step => a.step(),
+            }
+        }
+        F2(f, a, b) => {
+            let (a, b) = (node_bounds(a, boxes), node_bounds(b, boxes));
+            match f {
+                Func2::Atan2 => a.atan2(b),
+                Func2::Min => a.min(b),
+                Func2::Max => a.max(b),
+            }
+        }
+    }
+}
+
 fn max_var(n: &Node) -> Option<usize> {
     match n {
         Const(_) => None,
@@ -1689,6 +1735,13 @@ impl Expr {
         }
         .to_string();
         Expr::from_node(text.into(), self.vars.clone(), node)
+    }
+
+    /// Guaranteed bounds of the expression where each variable `vars[i]` ranges over
+    /// `boxes[i]` (see [`crate::scene::interval`]); unbounded where it is undefined somewhere
+    /// on the box or `boxes` is too short.
+    pub fn bounds(&self, boxes: &[Interval]) -> Interval {
+        node_bounds(&self.node, boxes)
     }
 
     /// Whether the (simplified) expression uses `vars[var]`; `"t*0"` does not depend on `t`.

@@ -8,6 +8,7 @@
 pub mod check;
 pub mod expr;
 pub mod image;
+pub mod interval;
 pub mod pose;
 pub mod raw;
 

@@ -18,12 +18,14 @@ use glam::{DVec2, DVec3};
 
 use super::heightfield::HeightBounds;
 use super::implicit::{IntersectMethod, march_2003, newton_2003};
+use super::single_hit::{SingleHit, prove_graph};
 use super::{
     LocalSurface, PatchPoint, RayHit, SurfaceParam, SurfacePoint, Tessellation, grid_patch,
 };
 use crate::geom::poly::first_root_in;
 use crate::geom::{Aabb, Ray};
 use crate::scene::expr::{Expr, ExprSet};
+use crate::scene::interval::Interval;
 
 /// Samples per tessellation cell (per axis) when the cells' height bounds are measured.
 pub const HEIGHT_SAMPLES_PER_CELL: u32 = 4;
@@ -32,6 +34,8 @@ pub const HEIGHT_SAMPLES_PER_CELL: u32 = 4;
 #[derive(Clone, Debug)]
 pub struct Graph {
     f: Expr,
+    /// `f_x` and `f_y`, for interval bounds (the lamp-visibility proof).
+    slopes: [Expr; 2],
     /// `f`, `f_x`, `f_y` in one program (shared subexpressions computed once).
     with_gradient: ExprSet,
     t: f64,
@@ -52,6 +56,7 @@ impl Graph {
         });
         Graph {
             f: f.clone(),
+            slopes: [f.derivative(0), f.derivative(1)],
             with_gradient,
             t,
             x,
@@ -186,6 +191,17 @@ impl LocalSurface for Graph {
             uv: point.truncate(),
         })
     }
+    fn single_hit_from(&self, lamp: DVec3, window: &[DVec3]) -> Option<SingleHit> {
+        let t = Interval::point(self.t);
+        prove_graph(lamp, window, self.x, self.y, |x, y| {
+            let b = [x, y, t];
+            [
+                self.f.bounds(&b),
+                self.slopes[0].bounds(&b),
+                self.slopes[1].bounds(&b),
+            ]
+        })
+    }
 }
 
 /// The thesis's quartic graph `z = sum_{i=0..3} (cx[i] x^(4-i) + cy[i] y^(4-i)) + d`; a ray meets
@@ -198,6 +214,19 @@ pub struct QuarticGraph {
     x: [f64; 2],
     y: [f64; 2],
     cells: HeightBounds,
+}
+
+/// Interval bounds of [`poly4`] over `s` (each power bounded on its own: valid, if loose).
+fn poly4_bounds(c: &[f64; 4], s: Interval) -> (Interval, Interval) {
+    let k = |x: f64| Interval::point(x);
+    let mut v = Interval::point(0.0);
+    let mut d = Interval::point(0.0);
+    for (i, &ci) in c.iter().enumerate() {
+        let n = (4 - i) as i32;
+        v = v.add(k(ci).mul(s.powi(n)));
+        d = d.add(k(ci * n as f64).mul(s.powi(n - 1)));
+    }
+    (v, d)
 }
 
 /// `sum_i c[i] s^(4-i)` and its derivative.
@@ -341,6 +370,13 @@ impl LocalSurface for QuarticGraph {
         Some(SurfaceParam::Patch {
             patch: 0,
             uv: point.truncate(),
+        })
+    }
+    fn single_hit_from(&self, lamp: DVec3, window: &[DVec3]) -> Option<SingleHit> {
+        prove_graph(lamp, window, self.x, self.y, |x, y| {
+            let (hx, dx) = poly4_bounds(&self.cx, x);
+            let (hy, dy) = poly4_bounds(&self.cy, y);
+            [hx.add(hy).add(Interval::point(self.d)), dx, dy]
         })
     }
 }

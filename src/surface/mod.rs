@@ -18,6 +18,7 @@ mod implicit;
 mod mesh;
 pub mod mesh_io;
 mod parametric;
+pub mod single_hit;
 
 pub use analytic::{BoxSurface, PlaneSurface, Sphere, Torus};
 pub use graph::{Graph, QuarticGraph};
@@ -26,6 +27,7 @@ pub use mesh::MeshSurface;
 pub use parametric::Parametric;
 
 use glam::{DVec2, DVec3};
+pub use single_hit::{PosedSingleHit, SingleHit};
 
 use crate::geom::{Aabb, Ray, Similarity, solve3};
 
@@ -103,6 +105,14 @@ pub trait LocalSurface: Send + Sync + std::fmt::Debug {
     /// graph, ...); `None` for kinds without one. Seams and poles need no care this way.
     fn param_of(&self, point: DVec3) -> Option<SurfaceParam> {
         let _ = point;
+        None
+    }
+
+    /// A proof that every ray from `lamp` (local) through the convex `window` (local points;
+    /// empty: any ray) meets the surface at most once (see [`single_hit`]); `None` where the
+    /// kind has no such proof or it does not hold.
+    fn single_hit_from(&self, lamp: DVec3, window: &[DVec3]) -> Option<SingleHit> {
+        let _ = (lamp, window);
         None
     }
 }
@@ -239,6 +249,23 @@ impl PosedSurface {
                 normal,
                 param: SurfaceParam::Flat,
             })
+    }
+
+    /// A proof that every ray from the world point `lamp` through the convex `window` (world
+    /// points, e.g. the slide's corners; empty: any ray) meets the surface at most once, and a
+    /// test for rays that surely meet it (see [`single_hit`]).
+    pub fn single_hit_from(&self, lamp: DVec3, window: &[DVec3]) -> Option<PosedSingleHit> {
+        let window: Vec<DVec3> = window
+            .iter()
+            .map(|p| self.transform.inverse_point(*p))
+            .collect();
+        let local = self
+            .local
+            .single_hit_from(self.transform.inverse_point(lamp), &window)?;
+        Some(PosedSingleHit {
+            local,
+            transform: self.transform,
+        })
     }
 
     /// The patch parameter [`Self::blend`] would evaluate at, without evaluating the surface

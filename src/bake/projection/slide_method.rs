@@ -19,7 +19,7 @@ use super::{ProjectionInput, Working, grid_triangles, refine_loop};
 use crate::bake::error::UvVertex;
 use crate::bake::refine::{EdgeKey, edge_key, edges};
 use crate::bake::{BakeStats, BakedMesh};
-use crate::surface::SurfacePoint;
+use crate::surface::{PosedSingleHit, SurfacePoint};
 
 /// An edge is smooth where its midpoint hit is within this fraction of the chord from the
 /// chord's midpoint (a break puts it about half the chord away).
@@ -55,6 +55,9 @@ enum EdgeInfo {
 struct Ctx<'a, 'b> {
     input: &'a ProjectionInput<'b>,
     scale: f64,
+    /// Proven: every ray from the lamp meets the surface at most once (see
+    /// [`crate::surface::single_hit`]); edges whose end rays surely hit need no break search.
+    single_hit: Option<PosedSingleHit>,
 }
 
 impl Ctx<'_, '_> {
@@ -133,9 +136,20 @@ impl Ctx<'_, '_> {
         [lo.hit.map(|h| (lo.uv, h)), hi.hit.map(|h| (hi.uv, h))]
     }
 
+    /// Whether the ray through slide point `uv` surely meets the surface exactly once.
+    fn surely_hits(&self, uv: DVec2) -> bool {
+        self.single_hit.is_some_and(|proof| {
+            proof.surely_hits(&self.input.frame.ray_through(self.input.light, uv), 1.0)
+        })
+    }
+
     fn edge_info(&self, a: FrameVertex, b: FrameVertex, rays: &mut u64) -> EdgeInfo {
         match (a.hit, b.hit) {
             (None, None) => EdgeInfo::Smooth,
+            // every ray between surely hits, once, continuously: nothing to search
+            (Some(_), Some(_)) if self.surely_hits(a.uv) && self.surely_hits(b.uv) => {
+                EdgeInfo::Smooth
+            }
             (Some(ha), Some(hb)) if self.smooth(a.uv, &ha, b.uv, &hb, 0, rays) => EdgeInfo::Smooth,
             _ => EdgeInfo::Break(self.find_break(a, b, rays)),
         }
@@ -341,11 +355,15 @@ pub fn bake_clip(inputs: &[ProjectionInput]) -> Vec<BakedMesh> {
         .map(|input| Ctx {
             input,
             scale: input.surface.scale(),
+            single_hit: input
+                .surface
+                .single_hit_from(input.light, &input.frame.corners()),
         })
         .collect();
     let [nu, nv] = first.resolution.map(|r| r.max(1));
     let mut stats = BakeStats {
         method: "slide",
+        single_hit_frames: frames.iter().filter(|cx| cx.single_hit.is_some()).count(),
         ..BakeStats::default()
     };
     let grid: Vec<DVec2> = (0..=nv)

@@ -22,6 +22,7 @@ use crate::bake::error::UvVertex;
 use crate::bake::refine::{EdgeKey, edge_key};
 use crate::bake::{BakeStats, BakedMesh};
 use crate::geom::Ray;
+use crate::surface::PosedSingleHit;
 use crate::surface::SurfacePoint;
 
 /// Bisection steps when searching the light/shadow border along an edge (2^-48 of the edge).
@@ -75,6 +76,8 @@ struct SurfaceWork<'a, 'b> {
     scale: f64,
     /// Shadow rays cast (from any thread).
     rays: AtomicU64,
+    /// Proven: every ray from the lamp meets the surface at most once (no shadows to trace).
+    single_hit: Option<PosedSingleHit>,
 }
 
 fn derived(parts: impl Hash) -> VertexKey {
@@ -90,7 +93,8 @@ impl SurfaceWork<'_, '_> {
         if beyond_slide(&input.frame, input.light, p) < 0.0 {
             return false;
         }
-        if !input.shadows {
+        if !input.shadows || self.single_hit.is_some() {
+            // nothing to shadow, or proven that nothing can (the lamp sees the whole surface)
             return true;
         }
         self.rays.fetch_add(1, Ordering::Relaxed);
@@ -463,7 +467,15 @@ pub fn bake(input: &ProjectionInput) -> BakedMesh {
         verts: Vec::new(),
         scale: input.surface.scale(),
         rays: AtomicU64::new(0),
+        single_hit: if input.shadows {
+            input
+                .surface
+                .single_hit_from(input.light, &input.frame.corners())
+        } else {
+            None
+        },
     };
+    stats.single_hit_frames = usize::from(work.single_hit.is_some());
     work.verts = tess
         .vertices
         .par_iter()
