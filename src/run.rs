@@ -8,13 +8,14 @@ use std::path::{Path, PathBuf};
 use glam::{DVec2, DVec3};
 
 use crate::bake::projection::{ProjectionInput, bake_projection, bake_projection_clip};
+use crate::bake::reflection::{ReflectionInput, bake_reflection_clip};
 use crate::bake::{BakeStats, BakedMesh};
 use crate::export::{
     ExportCamera, ExportError, ExportImage, ExportLight, ExportMaterial, ExportMesh, ExportScene,
     MorphTrack, NodeTrack, write_scene,
 };
 use crate::scene::pose::Pose;
-use crate::scene::{Scene, SceneError};
+use crate::scene::{Scalar, Scene, SceneError};
 use rayon::prelude::*;
 
 /// Why a bake failed.
@@ -110,10 +111,10 @@ pub fn bake_scene(scene: &Scene, options: &BakeOptions) -> Result<BakeReport, Ba
             });
         }
     }
-    if !scene.illusions.is_empty() || !scene.reflections.is_empty() {
+    if !scene.illusions.is_empty() {
         return Err(BakeError::Unsupported {
             path: scene.path.clone(),
-            message: "[[illusion]] and [[reflection]] bakes are not in this version yet; bake the [[projection]] tables only".into(),
+            message: "[[illusion]] bakes are not in this version yet; bake the [[projection]] and [[reflection]] tables only".into(),
         });
     }
     scene.check_frames()?;
@@ -316,6 +317,12 @@ fn surface_mesh(scene: &Scene, pose: &Pose, i: usize, scene_size: f64) -> Export
         .filter(|p| p.surface == i)
         .map(|p| pose.projectors[p.projector].light)
         .collect();
+    // A mirror nobody projects onto is backed off away from the eye that looks into it.
+    let lights = if lights.is_empty() && scene.reflections.iter().any(|r| r.mirror == i) {
+        vec![pose.eye.position]
+    } else {
+        lights
+    };
     let backoff = surface_backoff(s, &t, scene_size);
     let positions = t
         .vertices
@@ -371,7 +378,7 @@ fn projection_mesh(node: &str, mesh: &BakedMesh, slide: usize, stats: &BakeStats
 /// frames are baked one by one, so their rays add up.
 fn clip_stats(frames: &[BakedMesh]) -> BakeStats {
     let mut s = frames[0].stats.clone();
-    let independent = s.method == "surface";
+    let independent = matches!(s.method, "surface" | "reflection");
     for f in &frames[1..] {
         if independent {
             s.rays += f.stats.rays;
@@ -493,9 +500,94 @@ fn build_export(
             frames: which.len(),
         });
     }
+    for i in 0..scene.reflections.len() {
+        let def = &scene.reflections[i];
+        let node = reflection_node(scene, i);
+        let which: &[Pose] = if reflection_moves(scene, i) {
+            poses
+        } else {
+            &poses[..1]
+        };
+        let inputs: Vec<ReflectionInput> = which
+            .iter()
+            .filter_map(|p| reflection_input(scene, p, i, options))
+            .collect();
+        if inputs.len() != which.len() {
+            continue; // the scene check makes every reflection's slide a picture
+        }
+        let baked = bake_reflection_clip(&inputs);
+        let stats = clip_stats(&baked);
+        let frames: Vec<ExportMesh> = baked
+            .iter()
+            .map(|m| ExportMesh {
+                extras: Some(item_extras("reflection", &stats)),
+                ..projection_mesh(&node, m, def.slide, &stats)
+            })
+            .collect();
+        let encoding = encode_item(&mut export, &node, frames, &times);
+        items.push(ItemReport {
+            node,
+            stats,
+            tolerance: scene.output.tolerance,
+            encoding,
+            frames: which.len(),
+        });
+    }
     export.generator_extras =
         Some(serde_json::json!({"slidecast": {"scene": scene.path.display().to_string()}}));
     (export, items)
+}
+
+/// The bake input of reflection `index` of `scene` at `pose`; `None` when its slide is not a
+/// picture (has no `normal`), which the scene check rules out.
+pub fn reflection_input<'a>(
+    scene: &Scene,
+    pose: &'a Pose,
+    index: usize,
+    options: &BakeOptions,
+) -> Option<ReflectionInput<'a>> {
+    let r = &scene.reflections[index];
+    let slide = &scene.slides[r.slide];
+    Some(ReflectionInput {
+        mirror: &pose.surfaces[r.mirror],
+        eye: pose.eye.position,
+        picture: (*pose.pictures.get(r.slide)?)?,
+        texels: DVec2::new(
+            slide.image.rgba.width() as f64,
+            slide.image.rgba.height() as f64,
+        ),
+        resolution: r.resolution,
+        reflectance: r.reflectance.expr.eval(&[pose.t]).clamp(0.0, 1.0),
+        tolerance: scene.output.tolerance,
+        refine: !options.no_refine,
+    })
+}
+
+/// The node name of reflection `index`: `reflection:<slide>:<mirror>`.
+pub fn reflection_node(scene: &Scene, index: usize) -> String {
+    let r = &scene.reflections[index];
+    format!(
+        "reflection:{}:{}",
+        scene.slides[r.slide].name, scene.surfaces[r.mirror].name
+    )
+}
+
+/// Whether reflection `index` changes with time: its mirror, the eye's position (which, when not
+/// given, frames the surfaces), its picture, or its reflectance.
+pub fn reflection_moves(scene: &Scene, index: usize) -> bool {
+    let r = &scene.reflections[index];
+    let s = &scene.slides[r.slide];
+    let eye = match &scene.eye.position {
+        Some(p) => p.moves(),
+        None => scene.surfaces.iter().any(|s| s.moves()),
+    };
+    eye || scene.surfaces[r.mirror].moves()
+        || s.center.moves()
+        || s.normal.as_ref().is_some_and(|n| n.moves())
+        || s.up.moves()
+        || s.rotation.moves()
+        || s.size.iter().any(Scalar::moves)
+        || r.reflectance.moves()
 }
 
 /// The node extras scene-format.md promises: kind, triangles, measured error, and what else the

@@ -27,7 +27,7 @@ fn sample_scenes() -> Vec<PathBuf> {
 }
 
 /// Checks a baked file by reading it back: node names, attributes, texture, extras within
-/// tolerance. Returns the names of the projection nodes.
+/// tolerance. Returns the names of the baked (projection and reflection) nodes.
 fn check_readback(path: &Path, tolerance: f64) -> Vec<String> {
     let (doc, buffers, images) =
         gltf::import(path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
@@ -40,8 +40,10 @@ fn check_readback(path: &Path, tolerance: f64) -> Vec<String> {
         "{}: no eye node in {names:?}",
         path.display()
     );
+    // a scene with projections has its projectors (reflection-only scenes have none)
     assert!(
-        names.iter().any(|n| n.starts_with("projector:")),
+        !names.iter().any(|n| n.starts_with("projection:"))
+            || names.iter().any(|n| n.starts_with("projector:")),
         "{}: no projector node",
         path.display()
     );
@@ -54,11 +56,15 @@ fn check_readback(path: &Path, tolerance: f64) -> Vec<String> {
     let mut projections = Vec::new();
     for node in doc.nodes() {
         let Some(name) = node.name() else { continue };
-        if !name.starts_with("projection:") {
+        // baked items: projections and reflections
+        let Some(kind) = ["projection", "reflection"]
+            .into_iter()
+            .find(|k| name.starts_with(&format!("{k}:")))
+        else {
             continue;
-        }
+        };
         projections.push(name.to_string());
-        let mesh = node.mesh().expect("projection node has a mesh");
+        let mesh = node.mesh().expect("baked node has a mesh");
         for prim in mesh.primitives() {
             for sem in [
                 gltf::Semantic::Positions,
@@ -90,7 +96,7 @@ fn check_readback(path: &Path, tolerance: f64) -> Vec<String> {
         let extras: serde_json::Value =
             serde_json::from_str(node.extras().as_ref().expect("extras").get()).unwrap();
         let s = &extras["slidecast"];
-        assert_eq!(s["kind"], "projection");
+        assert_eq!(s["kind"], kind);
         assert!(s["triangles"].as_u64().unwrap() > 0, "{name}: no triangles");
         let max = s["error_texels"]["max"].as_f64().unwrap();
         let p99 = s["error_texels"]["p99"].as_f64().unwrap();
@@ -100,11 +106,7 @@ fn check_readback(path: &Path, tolerance: f64) -> Vec<String> {
         );
         assert!(p99 <= max);
     }
-    assert!(
-        !projections.is_empty(),
-        "{}: no projection node",
-        path.display()
-    );
+    assert!(!projections.is_empty(), "{}: no baked node", path.display());
     projections
 }
 

@@ -12,6 +12,7 @@ pub mod clip;
 pub mod error;
 pub mod projection;
 pub mod refine;
+pub mod reflection;
 
 use glam::DVec3;
 
