@@ -389,19 +389,6 @@ pub fn bake_reflection(input: &ReflectionInput) -> BakedMesh {
                     || (r.valid_border && r.uv_size > BORDER_EDGE_TEXELS)
             })
             .collect();
-        if std::env::var_os("REFL_DEBUG").is_some() {
-            let c = |f: &dyn Fn(&TriResult) -> bool| tris.iter().filter(|t| f(&cache[*t])).count();
-            eprintln!(
-                "round {}: {} tris, {} with pieces, over {}, fold {}, border {}, marked {}",
-                stats.rounds,
-                tris.len(),
-                c(&|r| !r.pieces.is_empty()),
-                c(&|r| !r.pieces.is_empty() && r.max_error > input.tolerance),
-                c(&|r| !r.pieces.is_empty() && r.fold),
-                c(&|r| !r.pieces.is_empty() && r.valid_border && r.uv_size > BORDER_EDGE_TEXELS),
-                marked.iter().filter(|m| **m).count()
-            );
-        }
         if !input.refine
             || stats.rounds >= MAX_ROUNDS
             || tris.len() >= MAX_TRIANGLES
