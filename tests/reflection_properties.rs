@@ -192,7 +192,10 @@ fn check_vertices(name: &str, input: &ReflectionInput, truth: &Truth, mesh: &Bak
         // the reflected ray, traced here, meets the picture at the vertex's UV
         let d = incoming - n * (2.0 * incoming.dot(n));
         let s = (f.center - p).dot(f.forward) / d.dot(f.forward);
-        assert!(s > 0.0, "{name}: vertex {k}: the reflected ray runs away from the picture");
+        assert!(
+            s > 0.0,
+            "{name}: vertex {k}: the reflected ray runs away from the picture"
+        );
         assert!(
             (p - f.center).dot(-f.forward) > 0.0,
             "{name}: vertex {k} is behind the picture"
@@ -299,7 +302,11 @@ fn ball_error_at_random_points_stays_near_the_tolerance() {
         let v = t.map(|k| mesh.vertices[k as usize]);
         for _ in 0..8 {
             let (a, b) = (rng.next(), rng.next());
-            let (a, b) = if a + b > 1.0 { (1.0 - a, 1.0 - b) } else { (a, b) };
+            let (a, b) = if a + b > 1.0 {
+                (1.0 - a, 1.0 - b)
+            } else {
+                (a, b)
+            };
             let w = [1.0 - a - b, a, b];
             let flat = v[0].at.point * w[0] + v[1].at.point * w[1] + v[2].at.point * w[2];
             let shown = v[0].uv * w[0] + v[1].uv * w[1] + v[2].uv * w[2];
@@ -329,8 +336,19 @@ fn ball_error_at_random_points_stays_near_the_tolerance() {
 
 /// Area of a convex polygon clipped to the unit square (Sutherland-Hodgman, written here).
 fn clipped_area(mut poly: Vec<DVec2>) -> f64 {
-    for (axis, value, above) in [(0, 0.0, true), (0, 1.0, false), (1, 0.0, true), (1, 1.0, false)] {
-        let inside = |p: DVec2| if above { p[axis] >= value } else { p[axis] <= value };
+    for (axis, value, above) in [
+        (0, 0.0, true),
+        (0, 1.0, false),
+        (1, 0.0, true),
+        (1, 1.0, false),
+    ] {
+        let inside = |p: DVec2| {
+            if above {
+                p[axis] >= value
+            } else {
+                p[axis] <= value
+            }
+        };
         let mut out = Vec::new();
         for i in 0..poly.len() {
             let (a, b) = (poly[i], poly[(i + 1) % poly.len()]);
@@ -365,7 +383,11 @@ fn a_planar_mirror_shows_exactly_the_mirrored_eyes_view_of_the_picture() {
     let mut partial = 0;
     while cases < 24 {
         let normal = rng.unit();
-        let center = DVec3::new(rng.range(-1.0, 1.0), rng.range(-1.0, 1.0), rng.range(-1.0, 1.0));
+        let center = DVec3::new(
+            rng.range(-1.0, 1.0),
+            rng.range(-1.0, 1.0),
+            rng.range(-1.0, 1.0),
+        );
         let (w, h) = (rng.range(1.0, 4.0), rng.range(1.0, 4.0));
         let mirror = PosedSurface::new(
             "glass",
@@ -436,7 +458,10 @@ fn a_planar_mirror_shows_exactly_the_mirrored_eyes_view_of_the_picture() {
         cases += 1;
     }
     eprintln!("planar: {cases} views, {full} show the whole picture, {partial} part of it");
-    assert!(partial >= 4, "the random views cut the picture in only {partial} cases");
+    assert!(
+        partial >= 4,
+        "the random views cut the picture in only {partial} cases"
+    );
 }
 
 #[test]
@@ -463,4 +488,106 @@ fn where_the_reflection_is_not_real_nothing_is_baked() {
         ..input
     });
     assert_eq!(m.triangles.len(), 0, "a mirror seen from its back reflects");
+}
+
+/// A concave cylinder (inner side, normals inward) with the picture's plane through the caustic:
+/// the map folds. No baked triangle may straddle a fold: the orientation of every triangle's UVs
+/// against its parameters agrees with the map's own orientation (the sign of its Jacobian,
+/// computed here by differences of the exact map) at the triangle's centroid.
+#[test]
+fn a_concave_mirror_folds_are_never_drawn_across() {
+    use slidecast::scene::parse_scene;
+    let text = r#"
+[eye]
+position = [0.3, 1, 1.6]
+target = [0, -2, 1.5]
+[[slide]]
+name = "card"
+size = [3, 2]
+center = [0, -0.5, 1.5]
+normal = [0, -1, 0]
+[[surface]]
+name = "bowl"
+kind = "parametric"
+x = "2*cos(v)"
+y = "2*sin(v)"
+z = "u"
+u = [0, 3]
+v = [-2.8, -0.34]
+[[reflection]]
+mirror = "bowl"
+slide = "card"
+resolution = [12, 24]
+"#;
+    let scene = parse_scene(
+        text,
+        std::path::Path::new("bowl.toml"),
+        std::path::Path::new("."),
+    )
+    .expect("scene");
+    let pose = scene.pose(0).expect("pose");
+    let input = reflection_input(&scene, &pose, 0, &BakeOptions::default()).expect("input");
+    let mesh = bake_reflection(&input);
+    let f = &input.picture;
+    let exact = |p: DVec2| -> Option<DVec2> {
+        // (u, v) -> (2 cos v, 2 sin v, u), inward normal
+        let q = DVec3::new(2.0 * p.y.cos(), 2.0 * p.y.sin(), p.x);
+        let n = DVec3::new(-p.y.cos(), -p.y.sin(), 0.0);
+        let d = (q - input.eye).normalize();
+        let r = d - n * (2.0 * d.dot(n));
+        let s = (f.center - q).dot(f.forward) / r.dot(f.forward);
+        (s > 0.0 && d.dot(n) < 0.0).then(|| f.uv_of(q + r * s))
+    };
+    let mut signs = [0usize; 2];
+    let mut checked = 0;
+    for t in &mesh.triangles {
+        let v = t.map(|k| mesh.vertices[k as usize]);
+        let params = v.map(|x| match x.at.param {
+            SurfaceParam::Patch { uv, .. } => uv,
+            SurfaceParam::Flat => panic!("flat vertex"),
+        });
+        let a_param = (params[1] - params[0]).perp_dot(params[2] - params[0]);
+        let a_uv = (v[1].uv - v[0].uv).perp_dot(v[2].uv - v[0].uv);
+        if a_uv.abs() < 1e-14 || a_param.abs() < 1e-14 {
+            continue;
+        }
+        let c = (params[0] + params[1] + params[2]) / 3.0;
+        let h = 1e-6;
+        let (Some(xp), Some(xm), Some(yp), Some(ym)) = (
+            exact(c + DVec2::X * h),
+            exact(c - DVec2::X * h),
+            exact(c + DVec2::Y * h),
+            exact(c - DVec2::Y * h),
+        ) else {
+            continue;
+        };
+        let det = (xp - xm).perp_dot(yp - ym) / (4.0 * h * h);
+        // skip the fold's immediate neighbourhood, where the difference quotient is unreliable
+        let size = (params[1] - params[0])
+            .length()
+            .max((params[2] - params[0]).length());
+        if det.abs() < 1e-3 * size {
+            continue;
+        }
+        checked += 1;
+        signs[(det > 0.0) as usize] += 1;
+        assert_eq!(
+            a_uv.signum() * a_param.signum(),
+            det.signum(),
+            "triangle {t:?} drawn across a fold: UV area {a_uv:e}, parameter area {a_param:e}, det J {det:e}"
+        );
+    }
+    eprintln!(
+        "concave mirror: {} triangles, {checked} checked, {} on one side of the fold and {} on the other; error max {:.3}, {} unconverged",
+        mesh.triangles.len(),
+        signs[0],
+        signs[1],
+        mesh.stats.error_max,
+        mesh.stats.unconverged
+    );
+    assert!(
+        signs[0] > 0 && signs[1] > 0,
+        "the view has no fold: {signs:?}"
+    );
+    assert!(mesh.stats.error_max <= input.tolerance);
 }
