@@ -55,7 +55,7 @@ use super::error::{GRAZING_COSINE, SAMPLES, UvVertex, summarize};
 use super::refine::{EdgeKey, closure, edges, split};
 use super::{BakeStats, BakedMesh};
 use crate::geom::SlideFrame;
-use crate::surface::{PosedSurface, SurfaceParam, SurfacePoint};
+use crate::surface::{PosedSurface, SurfaceParam, SurfacePoint, newton_pin};
 use mirror::{Chart, Mirror, MirrorPoint};
 use pieces::{Triangle, folded};
 
@@ -70,6 +70,10 @@ pub const BORDER_EDGE_TEXELS: f64 = 8.0;
 /// Refinement stops splitting a working triangle whose longest edge is below this fraction of
 /// the mirror's size (a fold or a validity border that never gets small in texels).
 pub const MIN_EDGE_RELATIVE: f64 = 1e-7;
+/// Error samples find their true mirror point to this fraction of the mirror's size: a point
+/// that far off moves the exact UV by about this fraction of the picture times the map's
+/// magnification, far below the texel fractions measured.
+pub const SAMPLE_PIN_RELATIVE: f64 = 1e-10;
 /// Refinement rounds at most.
 pub const MAX_ROUNDS: u32 = 24;
 /// Refinement stops adding triangles past this many working triangles.
@@ -152,6 +156,9 @@ struct Ctx<'a, 'b> {
     mirrored_eye: Option<DVec3>,
     /// Reflected rays traced (map evaluations), from any thread.
     rays: AtomicU64,
+    /// Newton pinning of error samples stops at this residual (a length, see
+    /// [`SAMPLE_PIN_RELATIVE`]).
+    pin_tolerance: f64,
 }
 
 /// A vertex of the working mesh.
@@ -160,6 +167,8 @@ struct WorkVertex {
     at: SurfacePoint,
     /// The map's orientation there (see [`pieces::folded`]).
     orient: f64,
+    /// The evaluation in the vertex's own patch (analytic kinds), shared by its triangles.
+    eval: Option<Eval>,
 }
 
 /// One working triangle's result.
@@ -175,6 +184,8 @@ struct TriResult {
     valid_border: bool,
     /// Longest piece edge in texels.
     uv_size: f64,
+    /// Sampling stopped early (see [`Ctx::triangle`]).
+    partial: bool,
 }
 
 impl Ctx<'_, '_> {
@@ -196,15 +207,27 @@ impl Ctx<'_, '_> {
     }
 
     fn vertex(&self, chart: Chart, p: DVec2, h: f64) -> Option<WorkVertex> {
-        let m = self.mirror.eval(chart, p)?;
+        let e = self.eval(chart, p)?;
         Some(WorkVertex {
-            at: self.mirror.surface_point(chart, p, &m),
-            orient: self.orientation(chart, p, h),
+            at: self.mirror.surface_point(chart, p, &e.at),
+            orient: if e.uv.is_some() {
+                self.orientation(chart, p, h)
+            } else {
+                0.0
+            },
+            eval: matches!(chart, Chart::Patch(_)).then_some(e),
         })
     }
 
     /// A working vertex's evaluation in `chart` (a mesh vertex keeps its exact position).
     fn corner(&self, chart: Chart, v: &WorkVertex) -> Eval {
+        if let (Some(e), Chart::Patch(k), SurfaceParam::Patch { patch, .. }) =
+            (v.eval, chart, v.at.param)
+        {
+            if k == patch {
+                return e;
+            }
+        }
         let p = self.mirror.param_in(chart, &v.at);
         let mut e = self.eval(chart, p).unwrap_or(Eval {
             param: p,
@@ -224,7 +247,10 @@ impl Ctx<'_, '_> {
         e
     }
 
-    fn triangle(&self, verts: &[WorkVertex], t: [u32; 3], root: u32) -> TriResult {
+    /// Clips working triangle `t` and measures its pieces' error. With `early`, sampling stops at
+    /// the first sample above the tolerance when the triangle will be split anyway (its pieces
+    /// are then `partial`: a lower bound of its error, re-measured in full if it is kept).
+    fn triangle(&self, verts: &[WorkVertex], t: [u32; 3], root: u32, early: bool) -> TriResult {
         let chart = self.mirror.chart(root);
         let corners = t.map(|k| self.corner(chart, &verts[k as usize]));
         let fold = folded(&corners, t.map(|k| verts[k as usize].orient));
@@ -241,21 +267,28 @@ impl Ctx<'_, '_> {
             ..TriResult::default()
         };
         for piece in &clipped.pieces {
+            for k in 0..3 {
+                let d = (piece[k].1.uv - piece[(k + 1) % 3].1.uv) * self.input.texels;
+                r.uv_size = r.uv_size.max(d.length());
+            }
+        }
+        let will_split = early && r.uv_size > MIN_EDGE_TEXELS;
+        'pieces: for piece in &clipped.pieces {
             for w in &SAMPLES {
                 match self.sample_error(chart, piece, w) {
                     Some(e) => {
                         r.samples.push(e);
                         r.max_error = r.max_error.max(e);
+                        if will_split && e > self.input.tolerance {
+                            r.partial = true;
+                            break 'pieces;
+                        }
                     }
                     None => r.fallbacks += 1,
                 }
             }
-            for k in 0..3 {
-                let d = (piece[k].1.uv - piece[(k + 1) % 3].1.uv) * self.input.texels;
-                r.uv_size = r.uv_size.max(d.length());
-            }
-            r.pieces.push(piece.map(|(_, v)| v));
         }
+        r.pieces = clipped.pieces.iter().map(|p| p.map(|(_, v)| v)).collect();
         r
     }
 
@@ -278,20 +311,27 @@ impl Ctx<'_, '_> {
                 ..self.mirror.eval(chart, param)?
             },
             Chart::Patch(patch) => {
-                let guess = self.mirror.eval(chart, param)?;
+                let normal = (piece[0].1.at.normal * w[0]
+                    + piece[1].1.at.normal * w[1]
+                    + piece[2].1.at.normal * w[2])
+                    .normalize_or_zero();
                 let view = flat - self.input.eye;
-                let grazing = view.normalize_or_zero().dot(guess.normal).abs() < GRAZING_COSINE;
+                let grazing = view.normalize_or_zero().dot(normal).abs() < GRAZING_COSINE;
                 let (origin, dir) = if grazing {
-                    (flat, guess.normal)
+                    (flat, normal)
                 } else {
                     (self.input.eye, view)
                 };
-                let g = SurfacePoint {
-                    point: flat,
-                    normal: guess.normal,
-                    param: SurfaceParam::Patch { patch, uv: param },
-                };
-                let (_, q) = self.mirror.surface.pin_to_line(origin, dir, &g)?;
+                let s0 = (flat - origin).dot(dir) / dir.length_squared();
+                let surface = self.mirror.surface;
+                let (_, _, q) = newton_pin(
+                    |uv| surface.eval_patch(patch, uv),
+                    origin,
+                    dir,
+                    param,
+                    s0,
+                    self.pin_tolerance,
+                )?;
                 MirrorPoint {
                     point: q.point,
                     normal: q.normal,
@@ -319,6 +359,7 @@ pub fn bake_reflection(input: &ReflectionInput) -> BakedMesh {
         mirror,
         mirrored_eye,
         rays: AtomicU64::new(0),
+        pin_tolerance: SAMPLE_PIN_RELATIVE * input.mirror.scale(),
     };
     let mirror = &ctx.mirror;
     let tess = &mirror.tess;
@@ -342,46 +383,63 @@ pub fn bake_reflection(input: &ReflectionInput) -> BakedMesh {
         .par_iter()
         .enumerate()
         .map(|(k, at)| {
-            let orient = match root_of[k] {
-                u32::MAX => 0.0,
+            match root_of[k] {
+                u32::MAX => WorkVertex {
+                    at: *at,
+                    orient: 0.0,
+                    eval: None,
+                },
                 f => {
                     let chart = mirror.chart(f);
                     let t = tess.triangles[f as usize];
                     let other = &tess.vertices[t[if t[0] as usize == k { 1 } else { 0 }] as usize];
-                    ctx.orientation(chart, mirror.param_in(chart, at), param_h(chart, at, other))
+                    let p = mirror.param_in(chart, at);
+                    let eval = ctx.eval(chart, p);
+                    // the orientation matters only where the reflection is real
+                    let real = eval.is_some_and(|e| e.uv.is_some());
+                    WorkVertex {
+                        at: *at,
+                        orient: if real {
+                            ctx.orientation(chart, p, param_h(chart, at, other))
+                        } else {
+                            0.0
+                        },
+                        eval: eval.filter(|_| matches!(chart, Chart::Patch(_))),
+                    }
                 }
-            };
-            WorkVertex { at: *at, orient }
+            }
         })
         .collect();
     let mut tris = tess.triangles.clone();
     let mut roots: Vec<u32> = (0..tris.len() as u32).collect();
-    let mut cache: HashMap<[u32; 3], TriResult> = HashMap::default();
+    // per working triangle (aligned with `tris`): its result once computed
+    let mut cache: Vec<Option<TriResult>> = vec![None; tris.len()];
     let min_edge = MIN_EDGE_RELATIVE * mirror.scale;
     loop {
-        let todo: Vec<([u32; 3], u32)> = tris
-            .iter()
-            .zip(&roots)
-            .filter(|(t, _)| !cache.contains_key(*t))
-            .map(|(t, r)| (*t, *r))
-            .collect();
-        let made: Vec<([u32; 3], TriResult)> = todo
+        let todo: Vec<usize> = (0..tris.len()).filter(|&i| cache[i].is_none()).collect();
+        let made: Vec<TriResult> = todo
             .par_iter()
-            .map(|&(t, r)| (t, ctx.triangle(&verts, t, r)))
+            .map(|&i| ctx.triangle(&verts, tris[i], roots[i], input.refine))
             .collect();
-        cache.extend(made);
+        for (i, r) in todo.into_iter().zip(made) {
+            cache[i] = Some(r);
+        }
+        let cache_ref: Vec<&TriResult> = cache
+            .iter()
+            .map(|r| r.as_ref().expect("computed"))
+            .collect();
         let len =
             |a: u32, b: u32| (verts[a as usize].at.point - verts[b as usize].at.point).length();
         let longest = |t: &[u32; 3]| edges(*t).iter().map(|e| len(e.0, e.1)).fold(0.0, f64::max);
-        let over: Vec<bool> = tris
+        let over: Vec<bool> = cache_ref
             .iter()
-            .map(|t| cache[t].max_error > input.tolerance)
+            .map(|r| r.max_error > input.tolerance)
             .collect();
         let marked: Vec<bool> = tris
             .iter()
             .zip(&over)
-            .map(|(t, &over)| {
-                let r = &cache[t];
+            .zip(&cache_ref)
+            .map(|((t, &over), r)| {
                 if r.pieces.is_empty() || longest(t) <= min_edge {
                     return false;
                 }
@@ -423,6 +481,7 @@ pub fn bake_reflection(input: &ReflectionInput) -> BakedMesh {
                             ..*a
                         },
                         orient: 0.0,
+                        eval: None,
                     })
             })
             .collect();
@@ -435,13 +494,26 @@ pub fn bake_reflection(input: &ReflectionInput) -> BakedMesh {
             |a: u32, b: u32| (verts[a as usize].at.point - verts[b as usize].at.point).length();
         let (next, parent) = split(&tris, &midpoints, &len);
         roots = parent.iter().map(|&p| roots[p]).collect();
-        let keep: HashSet<[u32; 3]> = next.iter().copied().collect();
-        cache.retain(|t, _| keep.contains(t));
+        // a triangle that was not split keeps its result
+        cache = next
+            .iter()
+            .zip(&parent)
+            .map(|(t, &p)| if *t == tris[p] { cache[p].take() } else { None })
+            .collect();
         tris = next;
     }
+    // kept triangles whose sampling stopped early are measured in full
     let results: Vec<TriResult> = tris
-        .iter()
-        .filter_map(|t| cache.remove(t))
+        .par_iter()
+        .zip(&roots)
+        .zip(cache.par_iter_mut())
+        .filter_map(|((t, &root), r)| match r.take() {
+            Some(r) if r.partial => Some(ctx.triangle(&verts, *t, root, false)),
+            other => other,
+        })
+        .collect();
+    let results: Vec<TriResult> = results
+        .into_iter()
         .filter(|r| !(r.fold && r.max_error > input.tolerance))
         .collect();
     stats.border_edges = results.iter().filter(|r| r.border).count();

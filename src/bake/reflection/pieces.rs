@@ -20,8 +20,8 @@
 //!   projection from `E'`) uses the closed forms instead: crossings by [`ClipLine::crossing`]
 //!   from `E'`, picture corners by intersecting the line `E' S` with the mirror's plane.
 //!
-//! Roots along a curve: regula falsi with the Illinois modification, falling back to bisection
-//! where the map is invalid, to [`ROOT_VALUE_TOLERANCE`].
+//! Roots along a curve: regula falsi with the Anderson-Bjorck modification, falling back to
+//! bisection where the map is invalid, to [`ROOT_VALUE_TOLERANCE`].
 
 use glam::{DVec2, DVec3};
 
@@ -31,8 +31,9 @@ use crate::bake::clip::{ClipLine, RECTANGLE};
 use crate::bake::error::UvVertex;
 
 /// Clip crossings are solved until the constraint's value (a UV distance, or the cosine of the
-/// validity test) is below this.
-pub const ROOT_VALUE_TOLERANCE: f64 = 1e-13;
+/// validity test) is below this (a hundredth of [`UV_SNAP`], so a snapped UV stays exact to far
+/// better than 1e-9 of the picture).
+pub const ROOT_VALUE_TOLERANCE: f64 = 1e-12;
 /// Root searches stop after this many steps (bisection halves 2^-100).
 pub const ROOT_MAX_STEPS: usize = 100;
 /// Newton steps at most when placing a picture corner on the mirror.
@@ -344,19 +345,27 @@ impl Ctx<'_, '_> {
                 continue;
             };
             if c.inside(&em) {
+                let fm = c.value(&em).unwrap_or(0.0);
+                if side == 1 {
+                    // Anderson-Bjorck: scale the kept end's value by 1 - f(m) / f(a)
+                    let k = 1.0 - fm / fa;
+                    fb = fb.map(|v| v * if k > 0.0 { k } else { 0.5 });
+                }
                 a = m;
                 ea = em;
-                fa = c.value(&em).unwrap_or(0.0);
-                if side == 1 {
-                    fb = fb.map(|v| v * 0.5);
-                }
+                fa = fm;
                 side = 1;
             } else {
-                b = m;
-                fb = c.value(&em).filter(|_| em.value > 0.0);
+                let fm = c.value(&em).filter(|_| em.value > 0.0);
                 if side == -1 {
-                    fa *= 0.5;
+                    let k = match (fm, fb) {
+                        (Some(fm), Some(fb)) => 1.0 - fm / fb,
+                        _ => 0.5,
+                    };
+                    fa *= if k > 0.0 { k } else { 0.5 };
                 }
+                b = m;
+                fb = fm;
                 side = -1;
             }
         }
