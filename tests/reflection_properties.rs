@@ -591,3 +591,67 @@ resolution = [12, 24]
     );
     assert!(mesh.stats.error_max <= input.tolerance);
 }
+
+/// Animation: a moving eye makes the reflection a flipbook of per-frame polygons, each frame
+/// within the tolerance; a still view over the same frames is baked once.
+#[test]
+fn a_moving_eye_bakes_a_flipbook_and_a_still_view_bakes_once() {
+    use slidecast::run::{Encoding, bake_scene};
+    use slidecast::scene::parse_scene;
+    let dir = tempfile::tempdir().unwrap();
+    for (eye, encoding, frames) in [
+        ("[\"0.5*t\", -8, 2.5]", Encoding::Flipbook, 4),
+        ("[0, -8, 2.5]", Encoding::Still, 1),
+    ] {
+        let text = format!(
+            r#"
+[output]
+frames = 4
+fps = 4
+[eye]
+position = {eye}
+target = [0, 0, 1.5]
+[[slide]]
+name = "card"
+size = [4, 3]
+center = [0, -5, 5.5]
+normal = [0, 5, -4]
+[[surface]]
+name = "ball"
+kind = "sphere"
+center = [0, 0, 1.5]
+radius = 1.5
+[[reflection]]
+mirror = "ball"
+slide = "card"
+resolution = [24, 12]
+"#
+        );
+        let scene = parse_scene(&text, std::path::Path::new("anim.toml"), dir.path()).unwrap();
+        let report = bake_scene(
+            &scene,
+            &BakeOptions {
+                output: Some(dir.path().join("anim.glb")),
+                ..BakeOptions::default()
+            },
+        )
+        .unwrap();
+        let item = report
+            .items
+            .iter()
+            .find(|i| i.node == "reflection:card:ball")
+            .expect("the reflection item");
+        assert_eq!(item.encoding, encoding, "eye {eye}");
+        assert_eq!(item.frames, frames, "eye {eye}");
+        assert!(item.stats.error_max <= scene.output.tolerance);
+        let (doc, _, _) = gltf::import(dir.path().join("anim.glb")).unwrap();
+        let nodes = doc
+            .nodes()
+            .filter(|n| {
+                n.name()
+                    .is_some_and(|s| s.starts_with("reflection:card:ball"))
+            })
+            .count();
+        assert_eq!(nodes, frames, "eye {eye}: reflection nodes");
+    }
+}
