@@ -4,6 +4,8 @@
 //! - [`projection`]: the projector's picture on a surface, by the slide method (rays from the
 //!   lamp through a refined slide grid) or the surface method (the surface's triangles projected
 //!   into the slide and clipped exactly), with shadows.
+//! - [`reflection`]: a planar picture seen from the eye in a curved mirror (the thesis's texture
+//!   reflection), clipped exactly against the picture and where the reflection is real.
 //! - [`refine`]: conforming longest-edge bisection shared by the bakes.
 //! - [`error`]: the texture error in texels that drives refinement and is reported.
 //! - [`clip`]: exact clipping of triangles against the slide rectangle and the slide plane.
@@ -34,7 +36,7 @@ pub struct BakedMesh {
 /// What a bake did and how accurate it is.
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct BakeStats {
-    /// `slide` or `surface`.
+    /// `slide` or `surface` (projections), `reflection`.
     pub method: &'static str,
     pub triangles: usize,
     /// Largest measured texture error, texels.

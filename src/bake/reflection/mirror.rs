@@ -5,12 +5,11 @@
 //!   ([`PosedSurface::eval_patch`]).
 //! - Meshes: a chart is one face of the mesh, parametrised by barycentric coordinates
 //!   `(b1, b2)`: `P = p0 + b1 (p1 - p0) + b2 (p2 - p0)`, with the Phong normal
-//!   `N = normalize((1 - b1 - b2) n0 + b1 n1 + b2 n2)` from the face's corner normals. Corner
-//!   normals are the mesh's vertex normals (the file's own, else angle-weighted averages), except
-//!   at a crease: where a vertex normal is more than [`CREASE_DEGREES`] off the face's own normal
-//!   (a sharp edge smoothed over by shared vertices), the corner takes the angle-weighted average
-//!   of only those faces around the vertex within [`CREASE_DEGREES`] of this face. So a cube's
-//!   faces stay flat mirrors while a finely tessellated sphere reflects smoothly.
+//!   `N = normalize((1 - b1 - b2) n0 + b1 n1 + b2 n2)` from the face's corner normals. Where the
+//!   file gives normals they are the corner normals (its split vertices make its creases). Where
+//!   it does not, a corner's normal is the angle-weighted average of the normals of the faces
+//!   around its vertex that lie within [`CREASE_DEGREES`] of the corner's own face: a smooth mesh
+//!   (an icosphere) reflects smoothly, while a cube's faces stay flat mirrors with sharp creases.
 //!
 //! A working triangle of the bake lies inside one chart, so its corners, the points between them
 //! and their normals all come from that chart's parameters.
@@ -20,9 +19,12 @@ use rustc_hash::FxHashMap as HashMap;
 
 use crate::surface::{PosedSurface, SurfaceParam, SurfacePoint, Tessellation};
 
-/// A face corner's normal counts as smoothed over a crease when it is more than this many
-/// degrees off the face's own normal; creases are then kept between faces that differ by more.
-pub const CREASE_DEGREES: f64 = 60.0;
+/// Faces whose normals differ by more than this many degrees meet at a crease (for meshes without
+/// normals of their own).
+pub const CREASE_DEGREES: f64 = 45.0;
+/// Vertex normals within this of the angle-weighted average of their faces' normals were
+/// computed by the loader (the file had none), so creases are to be found.
+pub const COMPUTED_NORMAL_TOLERANCE: f64 = 1e-9;
 
 /// A planar mirror: every tessellation vertex within this fraction of the mirror's size of one
 /// plane, with normals within this (radians) of the plane's normal.
@@ -211,6 +213,23 @@ fn crease_normals(t: &Tessellation) -> Vec<[DVec3; 3]> {
         let w = a.angle_between(b);
         if w.is_finite() { w } else { 0.0 }
     };
+    let weighted = |k: u32, keep: &dyn Fn(DVec3) -> bool| {
+        let mut acc = DVec3::ZERO;
+        for &(g, gc) in &around[&k] {
+            let ng = face_normal[g as usize];
+            if keep(ng) {
+                acc += ng * angle(g as usize, gc);
+            }
+        }
+        acc
+    };
+    // the loader's own angle-weighted normals mean the file gave none
+    let computed = t.vertices.iter().enumerate().all(|(k, v)| {
+        around.get(&(k as u32)).is_none_or(|_| {
+            let n = weighted(k as u32, &|_| true).normalize_or_zero();
+            (n - v.normal).length() <= COMPUTED_NORMAL_TOLERANCE
+        })
+    });
     t.triangles
         .iter()
         .enumerate()
@@ -218,17 +237,10 @@ fn crease_normals(t: &Tessellation) -> Vec<[DVec3; 3]> {
             let nf = face_normal[f];
             [0, 1, 2].map(|c| {
                 let vn = t.vertices[tri[c] as usize].normal;
-                if vn.dot(nf) >= cos_crease || nf == DVec3::ZERO {
+                if !computed || nf == DVec3::ZERO {
                     return vn;
                 }
-                let mut acc = DVec3::ZERO;
-                for &(g, gc) in &around[&tri[c]] {
-                    let ng = face_normal[g as usize];
-                    if ng.dot(nf) >= cos_crease {
-                        acc += ng * angle(g as usize, gc);
-                    }
-                }
-                acc.normalize_or(nf)
+                weighted(tri[c], &|ng: DVec3| ng.dot(nf) >= cos_crease).normalize_or(nf)
             })
         })
         .collect()

@@ -568,3 +568,40 @@ fn assemble(results: &[TriResult], reflectance: f64, mut stats: BakeStats) -> Ba
     mesh.stats = stats;
     mesh
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A picture straight above a horizontal mirror, the eye beside it: the mirrored eye is below
+    /// the mirror, the reflected ray runs up to the picture, and each failed test of the module
+    /// docs makes the reflection not real.
+    #[test]
+    fn reflect_follows_the_mirrored_eye_and_rejects_what_is_not_real() {
+        let picture =
+            SlideFrame::new(DVec3::new(0.0, 0.0, 4.0), DVec3::Z, DVec3::Y, 0.0, 2.0, 2.0).unwrap();
+        let eye = DVec3::new(-2.0, 0.0, 2.0);
+        let r = DVec3::new(-1.0, 0.0, 0.0);
+        let got = reflect(eye, &picture, r, DVec3::Z);
+        assert_eq!(got.mirrored_eye, DVec3::new(-2.0, 0.0, -2.0));
+        // E' -> R continued meets z = 4 at x = -2 + 1 * (6 / 2) = 1
+        assert!((got.picture_point - DVec3::new(1.0, 0.0, 4.0)).length() < 1e-15);
+        assert!(got.value > 0.0);
+        let uv = got.uv.unwrap();
+        assert!((picture.point_at(uv) - got.picture_point).length() < 1e-14);
+        // the mirror seen from behind
+        assert!(reflect(eye, &picture, r, -DVec3::Z).uv.is_none());
+        // the picture faces away (its front is up)
+        let away = SlideFrame::new(picture.center, -DVec3::Z, DVec3::Y, 0.0, 2.0, 2.0).unwrap();
+        assert!(reflect(eye, &away, r, DVec3::Z).uv.is_none());
+        // the mirror point behind the picture's plane
+        assert!(
+            reflect(eye, &picture, DVec3::new(-1.0, 0.0, 5.0), DVec3::Z)
+                .uv
+                .is_none()
+        );
+        // the reflected ray runs away from the picture (mirror facing down, eye below)
+        let low_eye = DVec3::new(-2.0, 0.0, -2.0);
+        assert!(reflect(low_eye, &picture, r, -DVec3::Z).uv.is_none());
+    }
+}
