@@ -5,7 +5,13 @@
 //!
 //! ```text
 //! RAYON_NUM_THREADS=1 cargo run --release --example chrome_ball [-- --pov /tmp/pov]
+//! (cd /tmp/pov && povray +Iball.pov +Oball.png +W512 +H512 +WT1 -D)
+//! cargo run --release --example chrome_ball -- --runs 1 --check-pov /tmp/pov
 //! ```
+//!
+//! `--check-pov DIR` projects every baked vertex into POV-Ray's camera and compares the rendered
+//! pixel with the poster's texel at the vertex's UV (on uniform areas of the poster): the two
+//! show the same view.
 //!
 //! Each line: tolerance, median wall time of the bake over the runs (one thread when
 //! `RAYON_NUM_THREADS=1`), CPU time per run (all threads, averaged over the runs), triangles,
@@ -106,6 +112,77 @@ fn main() {
         write_pov(&v, &dir);
         println!("wrote {}", dir.join("ball.pov").display());
     }
+    if let Some(i) = args.iter().position(|a| a == "--check-pov") {
+        let dir = std::path::PathBuf::from(args.get(i + 1).expect("--check-pov DIR"));
+        check_pov(&v, &mirror, &dir);
+    }
+}
+
+/// Compares POV-Ray's render (`DIR/ball.png`, 512 x 512) with the bake: each baked vertex is
+/// projected into POV-Ray's camera and the rendered pixel compared with the poster's texel at the
+/// vertex's UV (the same view shows the same texel there).
+fn check_pov(v: &View, mirror: &PosedSurface, dir: &std::path::Path) {
+    let render = image::open(dir.join("ball.png"))
+        .expect("ball.png")
+        .to_rgb8();
+    let poster = image::open(dir.join("poster.png"))
+        .expect("poster.png")
+        .to_rgb8();
+    let input = ReflectionInput {
+        mirror,
+        eye: v.eye,
+        picture: v.picture,
+        texels: DVec2::new(512.0, 512.0),
+        resolution: [24, 12],
+        reflectance: 1.0,
+        tolerance: 0.5,
+        refine: true,
+    };
+    let m = bake_reflection(&input);
+    let d = (v.target - v.eye).normalize();
+    let right = d.cross(DVec3::Z).normalize();
+    let up = right.cross(d);
+    let half = (15.0f64).to_radians().tan();
+    let (mut agree, mut total) = (0, 0);
+    for vert in &m.vertices {
+        let p = vert.at.point - v.eye;
+        let (x, y) = (p.dot(right) / p.dot(d), p.dot(up) / p.dot(d));
+        let (px, py) = (
+            (0.5 + x / (2.0 * half)) * 512.0,
+            (0.5 - y / (2.0 * half)) * 512.0,
+        );
+        let (tx, ty) = (vert.uv.x * 511.0, vert.uv.y * 511.0);
+        if !(2.0..510.0).contains(&px) || !(2.0..510.0).contains(&py) {
+            continue;
+        }
+        // only where the poster is uniform around the texel (no edge to blur the comparison)
+        let c = poster.get_pixel(tx as u32, ty as u32).0;
+        let uniform = [(-3i32, 0i32), (3, 0), (0, -3), (0, 3)]
+            .iter()
+            .all(|(dx, dy)| {
+                let q = poster
+                    .get_pixel(
+                        (tx as i32 + dx).clamp(0, 511) as u32,
+                        (ty as i32 + dy).clamp(0, 511) as u32,
+                    )
+                    .0;
+                q == c
+            });
+        if !uniform {
+            continue;
+        }
+        let r = render.get_pixel(px as u32, py as u32).0;
+        let dist = (0..3)
+            .map(|k| (r[k] as f64 - c[k] as f64).abs())
+            .fold(0.0, f64::max);
+        total += 1;
+        if dist <= 24.0 {
+            agree += 1;
+        }
+    }
+    println!(
+        "POV-Ray check: {agree} of {total} baked vertices (on uniform poster areas) show the poster's colour in POV-Ray's render"
+    );
 }
 
 fn arg(args: &[String], name: &str) -> Option<f64> {
