@@ -519,7 +519,7 @@ fn build_export(
     } else {
         0
     };
-    progress.start(scene.projections.len() + surfaces);
+    progress.start(scene.projections.len() + scene.reflections.len() + surfaces);
     if scene.output.surfaces {
         for (i, def) in scene.surfaces.iter().enumerate() {
             let which: &[Pose] = if def.moves() { poses } else { &poses[..1] };
@@ -585,7 +585,10 @@ fn build_export(
         if inputs.len() != which.len() {
             continue; // the scene check makes every reflection's slide a picture
         }
+        progress.item(&node, which.len());
+        let computing = Instant::now();
         let baked = bake_reflection_clip(&inputs);
+        compute += computing.elapsed();
         let stats = clip_stats(&baked);
         let frames: Vec<ExportMesh> = baked
             .iter()
@@ -595,6 +598,7 @@ fn build_export(
             })
             .collect();
         let encoding = encode_item(&mut export, &node, frames, &times);
+        progress.item_done();
         items.push(ItemReport {
             node,
             stats,
