@@ -11,6 +11,7 @@
 pub mod bake;
 pub mod export;
 pub mod geom;
+pub mod render;
 pub mod run;
 pub mod scene;
 pub mod surface;

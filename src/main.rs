@@ -37,6 +37,126 @@ enum Command {
         #[arg(short, long)]
         quiet: bool,
     },
+    /// Render a bake as the eye sees it (PNG): the rasterized bake, the exact reference, or the
+    /// texel-error heat map between them.
+    Render {
+        /// The scene file (TOML); omitted: the built-in demo.
+        scene: Option<PathBuf>,
+        /// The frame to render (0-based).
+        #[arg(long, default_value_t = 0)]
+        frame: u32,
+        /// Output PNG; default out/<scene>.png (.reference.png, .diff.png).
+        #[arg(short, long)]
+        output: Option<PathBuf>,
+        /// Image size WxH in pixels; default 768 wide at the eye's aspect ratio.
+        #[arg(long, value_parser = parse_size)]
+        size: Option<(u32, u32)>,
+        /// Render the exact per-pixel reference instead of the bake.
+        #[arg(long, conflicts_with = "diff")]
+        reference: bool,
+        /// Write the heat map of the texture error (texels) and print its max / p99.
+        #[arg(long)]
+        diff: bool,
+        /// Bake without refinement.
+        #[arg(long)]
+        no_refine: bool,
+        /// Print nothing but errors (and the diff figures).
+        #[arg(short, long)]
+        quiet: bool,
+    },
+}
+
+/// `WxH` with both sides in 1..=MAX_SIDE.
+fn parse_size(s: &str) -> Result<(u32, u32), String> {
+    let (w, h) = s
+        .split_once(['x', 'X'])
+        .ok_or_else(|| format!("`{s}` is not WxH (e.g. 512x512)"))?;
+    let side = |v: &str| {
+        v.trim()
+            .parse::<u32>()
+            .map_err(|_| format!("`{v}` in `{s}` is not a whole number of pixels"))
+    };
+    let (w, h) = (side(w)?, side(h)?);
+    slidecast::render::check_size(w, h).map_err(|e| e.to_string())?;
+    Ok((w, h))
+}
+
+/// The default output of a render: out/<stem><suffix>.png.
+fn render_output(scene: Option<&std::path::Path>, suffix: &str) -> PathBuf {
+    let stem = scene
+        .and_then(|p| p.file_stem())
+        .and_then(|s| s.to_str())
+        .unwrap_or("demo");
+    PathBuf::from("out").join(format!("{stem}{suffix}.png"))
+}
+
+fn render_command(
+    scene_path: Option<PathBuf>,
+    frame: u32,
+    output: Option<PathBuf>,
+    size: Option<(u32, u32)>,
+    mode: slidecast::render::RenderMode,
+    no_refine: bool,
+    quiet: bool,
+) -> ExitCode {
+    use slidecast::render::{RenderMode, RenderOptions, default_size, render, write_png};
+    let fail = |e: slidecast::render::RenderError| {
+        eprintln!("error: {e}");
+        ExitCode::from(if e.is_bad_input() { 2 } else { 1 })
+    };
+    let scene = match load(scene_path.as_deref()) {
+        Ok(s) => s,
+        Err(e) => {
+            eprintln!("error: {e}");
+            return ExitCode::from(2);
+        }
+    };
+    let (width, height) = match size.map_or_else(|| default_size(&scene, 768), Ok) {
+        Ok(s) => s,
+        Err(e) => return fail(e),
+    };
+    let options = RenderOptions {
+        frame,
+        width,
+        height,
+        no_refine,
+    };
+    let rendered = match render(&scene, mode, &options) {
+        Ok(r) => r,
+        Err(e) => return fail(e),
+    };
+    let suffix = match mode {
+        RenderMode::Raster => "",
+        RenderMode::Reference => ".reference",
+        RenderMode::Diff => ".diff",
+    };
+    let file = output.unwrap_or_else(|| render_output(scene_path.as_deref(), suffix));
+    if let Err(e) = write_png(&file, &rendered.image) {
+        return fail(e);
+    }
+    if let Some(d) = &rendered.diff {
+        println!(
+            "texture error max {:.4} / p99 {:.4} texels over {} pixels ({} on silhouettes, measured along the normal; tolerance {}); {} pixels see different items; {} silhouette pixels unresolved (ray difference up to {:.3} texels)",
+            d.max,
+            d.p99,
+            d.compared,
+            d.grazing,
+            scene.output.tolerance,
+            d.mismatched,
+            d.unresolved,
+            d.unresolved_max
+        );
+    }
+    if !quiet {
+        eprintln!(
+            "wrote {} ({width}x{height}, frame {frame}; bake {:.3} s, raster {:.3} s, reference {:.3} s)",
+            file.display(),
+            rendered.bake_seconds,
+            rendered.raster_seconds,
+            rendered.reference_seconds
+        );
+    }
+    ExitCode::SUCCESS
 }
 
 fn print_report(report: &BakeReport) {
@@ -88,6 +208,24 @@ fn main() -> ExitCode {
         }
     };
     match cli.command {
+        Command::Render {
+            scene,
+            frame,
+            output,
+            size,
+            reference,
+            diff,
+            no_refine,
+            quiet,
+        } => {
+            use slidecast::render::RenderMode;
+            let mode = match (reference, diff) {
+                (_, true) => RenderMode::Diff,
+                (true, false) => RenderMode::Reference,
+                (false, false) => RenderMode::Raster,
+            };
+            render_command(scene, frame, output, size, mode, no_refine, quiet)
+        }
         Command::Bake {
             scene,
             output,

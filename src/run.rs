@@ -527,6 +527,23 @@ pub fn load(path: Option<&Path>) -> Result<Scene, SceneError> {
     }
 }
 
+/// The document a bake of `scene` would write, without writing it (for `slidecast render` and
+/// the sweep): the same checks as [`bake_scene`], every frame posed, [`build_export`]'s meshes.
+pub fn build_export_for(scene: &Scene, options: &BakeOptions) -> Result<ExportScene, BakeError> {
+    if !scene.illusions.is_empty() || !scene.reflections.is_empty() {
+        return Err(BakeError::Unsupported {
+            path: scene.path.clone(),
+            message: "[[illusion]] and [[reflection]] bakes are not in this version yet; bake the [[projection]] tables only".into(),
+        });
+    }
+    scene.check_frames()?;
+    let poses: Vec<Pose> = (0..scene.output.frames)
+        .into_par_iter()
+        .map(|f| scene.pose(f))
+        .collect::<Result<_, _>>()?;
+    Ok(build_export(scene, &poses, options).0)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -1,0 +1,199 @@
+//! The exact reference: per pixel, the eye's ray, its first hit `Q` on the true surfaces, and the
+//! true map of the item lying there.
+//!
+//! Each baked item kind brings a [`ReferenceMap`]: the surface its picture lies on and the exact
+//! picture at a point of it. For a projection (lamp `L`, slide frame `M, r', w'`) the point `Q` is
+//! lit when it lies beyond the slide plane, its central projection from `L` falls inside the
+//! slide (`0 <= u, v <= 1`), and (with shadows) the lamp's ray `L -> Q` meets the surface nowhere
+//! between the slide and `Q`; then it shows `uv(Q)` (the bake's exact map) with the shading
+//! `g = brightness + |l . n| (1 - brightness)`. A reflection's map (the mirror, the eye's ray
+//! reflected into the picture plane) and an illusion's (the projection it imitates, as seen
+//! from the eye) fit the same trait; [`maps`] is where each kind registers.
+//!
+//! Rays are cast by the most exact method each surface supports (`exact` for degree <= 4 and
+//! meshes, else `robust`), whatever method the bake used.
+
+use glam::{DVec2, DVec3};
+use rayon::prelude::*;
+
+use super::{Camera, Item, Layer, Seen, Texture, paint, surface_shade, view_cosine};
+use crate::bake::projection::SAME_POINT_RELATIVE;
+use crate::geom::{Ray, SlideFrame};
+use crate::run::projection_node;
+use crate::scene::Scene;
+use crate::scene::pose::Pose;
+use crate::surface::{IntersectMethod, PosedSurface, SurfacePoint};
+
+/// The smallest ray parameter range of a shadow ray, as a fraction of the lamp-to-point segment,
+/// whatever the scene's size (so a point never shadows itself).
+pub const MIN_SHADOW_MARGIN: f64 = 1e-12;
+
+/// The exact picture of one baked item kind.
+pub trait ReferenceMap: Sync {
+    /// Its node name and image, as the raster names it.
+    fn item(&self) -> &Item;
+    /// Index (in the pose) of the surface the picture lies on.
+    fn surface(&self) -> usize;
+    /// The exact UV and shading at `hit`, the eye ray's first hit on that surface; `None` where
+    /// the item shows nothing there (unlit, outside the picture).
+    fn sample(&self, ray: &Ray, hit: &SurfacePoint) -> Option<(DVec2, f64)>;
+    /// The exact UV of a point of the surface known to show the item (no lit test), for the
+    /// error on silhouettes ([`super::diff`]).
+    fn exact_uv(&self, point: DVec3) -> Option<DVec2>;
+}
+
+/// The most exact ray cast a surface supports.
+pub fn exact_method(s: &PosedSurface) -> IntersectMethod {
+    if s.local.supports(IntersectMethod::Exact) {
+        IntersectMethod::Exact
+    } else {
+        IntersectMethod::Robust
+    }
+}
+
+/// A projection's exact picture.
+pub struct ProjectionMap<'a> {
+    pub item: Item,
+    pub surface: usize,
+    pub posed: &'a PosedSurface,
+    pub light: DVec3,
+    pub frame: SlideFrame,
+    pub shadows: bool,
+    pub brightness: f64,
+}
+
+impl ProjectionMap<'_> {
+    /// Whether the lamp sees `p` past the slide (see the module docs), and its UV.
+    pub fn lit_uv(&self, p: DVec3) -> Option<DVec2> {
+        let (uv, s) = self.frame.project(self.light, p)?;
+        if !(s <= 1.0) || !(0.0..=1.0).contains(&uv.x) || !(0.0..=1.0).contains(&uv.y) {
+            return None;
+        }
+        if self.shadows {
+            let len = (p - self.light).length();
+            let margin = (SAME_POINT_RELATIVE * self.posed.scale() / len.max(f64::MIN_POSITIVE))
+                .max(MIN_SHADOW_MARGIN);
+            let ray = Ray::through(self.light, p);
+            if self
+                .posed
+                .cast_ray(&ray, (s, 1.0 - margin), exact_method(self.posed))
+                .is_some()
+            {
+                return None;
+            }
+        }
+        Some(uv)
+    }
+}
+
+impl ReferenceMap for ProjectionMap<'_> {
+    fn item(&self) -> &Item {
+        &self.item
+    }
+    fn surface(&self) -> usize {
+        self.surface
+    }
+    fn sample(&self, _ray: &Ray, hit: &SurfacePoint) -> Option<(DVec2, f64)> {
+        let uv = self.lit_uv(hit.point)?;
+        Some((uv, crate::bake::shade(self.brightness, self.light, hit)))
+    }
+    fn exact_uv(&self, point: DVec3) -> Option<DVec2> {
+        self.frame.project(self.light, point).map(|(uv, _)| uv)
+    }
+}
+
+/// The reference maps of every baked item of a scene at a pose, in the scene's order.
+pub fn maps<'a>(scene: &'a Scene, pose: &'a Pose) -> Vec<Box<dyn ReferenceMap + 'a>> {
+    let mut out: Vec<Box<dyn ReferenceMap + 'a>> = Vec::new();
+    for (i, p) in scene.projections.iter().enumerate() {
+        let projector = &pose.projectors[p.projector];
+        out.push(Box::new(ProjectionMap {
+            item: Item {
+                name: projection_node(scene, i),
+                image: Some(scene.projectors[p.projector].slide),
+            },
+            surface: p.surface,
+            posed: &pose.surfaces[p.surface],
+            light: projector.light,
+            frame: projector.frame,
+            shadows: p.shadows,
+            brightness: p.brightness.expr.eval(&[pose.t]),
+        }));
+    }
+    // Illusion and reflection maps register here as their bakes land.
+    out
+}
+
+/// Renders the exact reference of `maps` over the pose's true surfaces.
+pub fn render_reference(
+    scene: &Scene,
+    pose: &Pose,
+    maps: &[Box<dyn ReferenceMap + '_>],
+    camera: &Camera,
+    textures: &[Texture],
+) -> Layer {
+    let mut items: Vec<Item> = maps.iter().map(|m| m.item().clone()).collect();
+    let surface_item: Vec<u32> = scene
+        .surfaces
+        .iter()
+        .map(|s| {
+            items.push(Item {
+                name: format!("surface:{}", s.name),
+                image: None,
+            });
+            items.len() as u32 - 1
+        })
+        .collect();
+    let methods: Vec<IntersectMethod> = pose.surfaces.iter().map(exact_method).collect();
+    let (w, h) = (camera.width, camera.height);
+    let mut seen: Vec<Option<Seen>> = vec![None; (w * h) as usize];
+    seen.par_chunks_mut(w as usize)
+        .enumerate()
+        .for_each(|(y, row)| {
+            for (x, out) in row.iter_mut().enumerate() {
+                let ray = camera.ray(x as f64 + 0.5, y as f64 + 0.5);
+                let mut best: Option<(usize, f64, SurfacePoint)> = None;
+                for (k, s) in pose.surfaces.iter().enumerate() {
+                    let far = best.as_ref().map_or(f64::INFINITY, |b| b.1);
+                    if let Some(hit) = s.cast_ray(&ray, (camera.znear, far), methods[k]) {
+                        best = Some((k, hit.t, hit.at));
+                    }
+                }
+                let Some((k, depth, at)) = best else {
+                    continue;
+                };
+                let cosine = view_cosine(at.normal, ray.dir);
+                let mapped = maps.iter().enumerate().find_map(|(m, map)| {
+                    (map.surface() == k)
+                        .then(|| map.sample(&ray, &at))
+                        .flatten()
+                        .map(|(uv, shade)| Seen {
+                            item: m as u32,
+                            uv: Some(uv),
+                            shade,
+                            depth,
+                            cosine,
+                            normal: at.normal,
+                        })
+                });
+                *out = mapped.or_else(|| {
+                    scene.output.surfaces.then(|| Seen {
+                        item: surface_item[k],
+                        uv: None,
+                        shade: surface_shade(cosine),
+                        depth,
+                        cosine,
+                        normal: at.normal,
+                    })
+                });
+            }
+        });
+    let image = paint(w, h, &seen, &items, textures);
+    Layer {
+        width: w,
+        height: h,
+        items,
+        seen,
+        image,
+    }
+}
