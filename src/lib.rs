@@ -15,3 +15,4 @@ pub mod render;
 pub mod run;
 pub mod scene;
 pub mod surface;
+pub mod sweep;

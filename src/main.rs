@@ -64,6 +64,89 @@ enum Command {
         #[arg(short, long)]
         quiet: bool,
     },
+    /// Bake each item across tolerances (and intersect methods where they apply): a table of
+    /// time, triangles, bytes and measured error, and an SVG plot of time against error next to
+    /// the scene's output (<output>.sweep.svg, .sweep.csv).
+    Sweep {
+        /// The scene file (TOML); omitted: the built-in demo.
+        scene: Option<PathBuf>,
+        /// Tolerances in texels, comma-separated.
+        #[arg(long, value_delimiter = ',', default_values_t = slidecast::sweep::DEFAULT_TOLERANCES)]
+        tolerances: Vec<f64>,
+        /// Runs per configuration (the median time is reported).
+        #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(u32).range(1..=100))]
+        repeat: u32,
+        /// Only the item's own method and intersect method.
+        #[arg(long, conflicts_with = "baselines")]
+        own_method_only: bool,
+        /// Also the 2003 baselines (intersect newton / march), which can be very slow.
+        #[arg(long)]
+        baselines: bool,
+        /// The SVG plot's path (the CSV goes beside it); default: next to the scene's output.
+        #[arg(short, long)]
+        output: Option<PathBuf>,
+    },
+}
+
+fn sweep_command(
+    scene_path: Option<PathBuf>,
+    tolerances: Vec<f64>,
+    repeat: u32,
+    own_method_only: bool,
+    baselines: bool,
+    output: Option<PathBuf>,
+) -> ExitCode {
+    use slidecast::sweep::{
+        SweepOptions, csv, sweep, sweep_paths, table_header, table_line, write_svg,
+    };
+    let scene = match load(scene_path.as_deref()) {
+        Ok(s) => s,
+        Err(e) => {
+            eprintln!("error: {e}");
+            return ExitCode::from(2);
+        }
+    };
+    let fail = |e: slidecast::sweep::SweepError| {
+        eprintln!("error: {e}");
+        ExitCode::from(if e.is_bad_input() { 2 } else { 1 })
+    };
+    let (csv_path, svg_path) = match output {
+        Some(svg) => (svg.with_extension("csv"), svg),
+        None => sweep_paths(&scene),
+    };
+    let scratch = std::env::temp_dir().join(format!("slidecast-sweep-{}", std::process::id()));
+    if let Err(e) = std::fs::create_dir_all(&scratch) {
+        eprintln!("error: {}: {e}", scratch.display());
+        return ExitCode::from(1);
+    }
+    let options = SweepOptions {
+        tolerances,
+        repeat: repeat as usize,
+        all_ways: !own_method_only,
+        baselines,
+    };
+    println!("{}", table_header());
+    let rows = sweep(&scene, &options, &scratch, |r| {
+        println!("{}", table_line(r))
+    });
+    let _ = std::fs::remove_dir_all(&scratch);
+    let rows = match rows {
+        Ok(r) => r,
+        Err(e) => return fail(e),
+    };
+    let title = format!(
+        "slidecast sweep: {} (time against measured error)",
+        scene.path.display()
+    );
+    if let Err(e) = write_svg(&rows, &svg_path, &title) {
+        return fail(e);
+    }
+    if let Err(e) = std::fs::write(&csv_path, csv(&rows)) {
+        eprintln!("error: {}: {e}", csv_path.display());
+        return ExitCode::from(1);
+    }
+    eprintln!("wrote {} and {}", svg_path.display(), csv_path.display());
+    ExitCode::SUCCESS
 }
 
 /// `WxH` with both sides in 1..=MAX_SIDE.
@@ -208,6 +291,21 @@ fn main() -> ExitCode {
         }
     };
     match cli.command {
+        Command::Sweep {
+            scene,
+            tolerances,
+            repeat,
+            own_method_only,
+            baselines,
+            output,
+        } => sweep_command(
+            scene,
+            tolerances,
+            repeat,
+            own_method_only,
+            baselines,
+            output,
+        ),
         Command::Render {
             scene,
             frame,

@@ -25,7 +25,7 @@ pub use check::{SceneError, load_scene, parse_scene};
 pub const DEMO_SCENE: &str = include_str!("demo.toml");
 
 /// A checked scene, ready to be posed and baked.
-#[derive(Debug)]
+#[derive(Clone, Debug)]
 pub struct Scene {
     /// The scene file (or `<demo>`), for messages.
     pub path: PathBuf,
