@@ -9,6 +9,7 @@
 #![allow(clippy::neg_cmp_op_on_partial_ord)]
 
 pub mod bake;
+pub mod batch;
 pub mod export;
 pub mod geom;
 pub mod render;

@@ -86,6 +86,102 @@ enum Command {
         #[arg(short, long)]
         output: Option<PathBuf>,
     },
+    /// Bake many scenes in one process across cores: one progress bar, a summary table; a failed
+    /// scene does not stop the others, and the exit code names that some failed.
+    Batch {
+        /// The scene files (TOML).
+        #[arg(required = true)]
+        scenes: Vec<PathBuf>,
+        /// Write every output into this folder as <scene stem>.glb (or .gltf).
+        #[arg(short, long)]
+        output: Option<PathBuf>,
+        /// Threads (default: RAYON_NUM_THREADS or all cores).
+        #[arg(long, value_parser = clap::value_parser!(u32).range(1..=4096))]
+        jobs: Option<u32>,
+        /// Bake only scenes k with k mod n = i (i/n, 0 <= i < n), for spreading a batch over
+        /// machines.
+        #[arg(long)]
+        shard: Option<slidecast::batch::Shard>,
+        /// Do not refine.
+        #[arg(long)]
+        no_refine: bool,
+        /// Print only the failures.
+        #[arg(short, long)]
+        quiet: bool,
+    },
+}
+
+fn batch_command(
+    scenes: Vec<PathBuf>,
+    output: Option<PathBuf>,
+    jobs: Option<u32>,
+    shard: Option<slidecast::batch::Shard>,
+    no_refine: bool,
+    quiet: bool,
+) -> ExitCode {
+    use slidecast::batch::{BatchOptions, run_batch, summary};
+    use std::io::IsTerminal;
+    let options = BatchOptions {
+        out_dir: output,
+        jobs: jobs.map(|j| j as usize),
+        shard,
+        no_refine,
+    };
+    let count = match shard {
+        Some(s) => s.select(&scenes).len(),
+        None => scenes.len(),
+    };
+    let bar = (!quiet && std::io::stderr().is_terminal()).then(|| {
+        let bar = indicatif::ProgressBar::new(count as u64);
+        if let Ok(style) =
+            indicatif::ProgressStyle::with_template("{bar:40} {pos}/{len} scenes, {elapsed} {msg}")
+        {
+            bar.set_style(style);
+        }
+        bar
+    });
+    let report = run_batch(&scenes, &options, |o| {
+        if let Some(bar) = &bar {
+            bar.set_message(o.scene.display().to_string());
+            bar.inc(1);
+        }
+    });
+    if let Some(bar) = &bar {
+        bar.finish_and_clear();
+    }
+    let report = match report {
+        Ok(r) => r,
+        Err(e) => {
+            eprintln!("error: {e}");
+            return ExitCode::from(1);
+        }
+    };
+    if !quiet {
+        print!("{}", summary(&report));
+    }
+    let failed = report.failed();
+    if failed.is_empty() {
+        return ExitCode::SUCCESS;
+    }
+    for f in &failed {
+        if let Err(e) = &f.result {
+            eprintln!("error: {}: {}", f.scene.display(), e.message);
+        }
+    }
+    eprintln!(
+        "error: {} of {} scenes failed: {}",
+        failed.len(),
+        report.outcomes.len(),
+        failed
+            .iter()
+            .map(|f| f.scene.display().to_string())
+            .collect::<Vec<_>>()
+            .join(", ")
+    );
+    let all_bad_input = failed
+        .iter()
+        .all(|f| f.result.as_ref().is_err_and(|e| e.bad_input));
+    ExitCode::from(if all_bad_input { 2 } else { 1 })
 }
 
 fn sweep_command(
@@ -291,6 +387,14 @@ fn main() -> ExitCode {
         }
     };
     match cli.command {
+        Command::Batch {
+            scenes,
+            output,
+            jobs,
+            shard,
+            no_refine,
+            quiet,
+        } => batch_command(scenes, output, jobs, shard, no_refine, quiet),
         Command::Sweep {
             scene,
             tolerances,
