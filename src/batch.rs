@@ -160,6 +160,9 @@ fn guarded<T>(f: impl FnOnce() -> Result<T, Failure>) -> Result<T, Failure> {
     })
 }
 
+/// A loaded scene and where it will be written, or why it could not be loaded.
+type Loaded = Result<(Scene, PathBuf), Failure>;
+
 /// Bakes `scenes` (those of the shard), calling `done` as each finishes (from any thread).
 pub fn run_batch(
     scenes: &[PathBuf],
@@ -182,7 +185,7 @@ pub fn run_batch(
     let threads = pool.current_num_threads();
     let outcomes = pool.install(|| {
         // 1. Load every scene and decide its output.
-        let loaded: Vec<(f64, Result<(Scene, PathBuf), Failure>)> = picked
+        let loaded: Vec<(f64, Loaded)> = picked
             .par_iter()
             .map(|path| {
                 let start = Instant::now();
