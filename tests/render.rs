@@ -140,3 +140,34 @@ fn bad_render_flags_exit_2_with_a_clear_message() {
         );
     }
 }
+
+#[test]
+fn animated_frame_is_drawn_from_its_own_morph_target() {
+    // wave.toml: 12 frames, the sheet moves (morph targets) and the eye circles.
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes/wave.toml");
+    let scene = load(Some(&path)).unwrap();
+    let tol = scene.output.tolerance;
+    let export =
+        slidecast::run::build_export_for(&scene, &slidecast::run::BakeOptions::default()).unwrap();
+    assert!(
+        !export.morph_tracks.is_empty(),
+        "wave is written as morph targets"
+    );
+    let tex = slidecast::render::textures(&scene);
+    let pose = scene.pose(7).unwrap();
+    let camera = slidecast::render::Camera::new(&pose.eye, 256, 192).unwrap();
+    let maps = reference::maps(&scene, &pose);
+    let exact = reference::render_reference(&scene, &pose, &maps, &camera, &tex);
+    let at = |t: f64| {
+        let raster = slidecast::render::raster::rasterize(&export, &camera, t, &tex);
+        diff::diff(&scene, &pose, &maps, &camera, &raster, &exact).stats
+    };
+    let own = at(pose.t);
+    let first = at(0.0);
+    assert!(own.p99 <= tol, "frame 7 p99 {} texels", own.p99);
+    assert!(
+        first.p99 > 2.0 * tol,
+        "frame 0's vertices under frame 7's view should disagree: p99 {}",
+        first.p99
+    );
+}
