@@ -9,9 +9,12 @@
 #![allow(clippy::neg_cmp_op_on_partial_ord)]
 
 pub mod bake;
+pub mod batch;
 pub mod export;
 pub mod geom;
 pub mod progress;
+pub mod render;
 pub mod run;
 pub mod scene;
 pub mod surface;
+pub mod sweep;

@@ -109,6 +109,305 @@ enum Command {
         #[arg(short, long)]
         quiet: bool,
     },
+    /// Render a bake as the eye sees it (PNG): the rasterized bake, the exact reference, or the
+    /// texel-error heat map between them.
+    Render {
+        /// The scene file (TOML); omitted: the built-in demo.
+        scene: Option<PathBuf>,
+        /// The frame to render (0-based).
+        #[arg(long, default_value_t = 0)]
+        frame: u32,
+        /// Output PNG; default out/<scene>.png (.reference.png, .diff.png).
+        #[arg(short, long)]
+        output: Option<PathBuf>,
+        /// Image size WxH in pixels; default 768 wide at the eye's aspect ratio.
+        #[arg(long, value_parser = parse_size)]
+        size: Option<(u32, u32)>,
+        /// Render the exact per-pixel reference instead of the bake.
+        #[arg(long, conflicts_with = "diff")]
+        reference: bool,
+        /// Write the heat map of the texture error (texels) and print its max / p99.
+        #[arg(long)]
+        diff: bool,
+        /// Bake without refinement.
+        #[arg(long)]
+        no_refine: bool,
+        /// Print nothing but errors (and the diff figures).
+        #[arg(short, long)]
+        quiet: bool,
+    },
+    /// Bake each item across tolerances (and intersect methods where they apply): a table of
+    /// time, triangles, bytes and measured error, and an SVG plot of time against error next to
+    /// the scene's output (<output>.sweep.svg, .sweep.csv).
+    Sweep {
+        /// The scene file (TOML); omitted: the built-in demo.
+        scene: Option<PathBuf>,
+        /// Tolerances in texels, comma-separated.
+        #[arg(long, value_delimiter = ',', default_values_t = slidecast::sweep::DEFAULT_TOLERANCES)]
+        tolerances: Vec<f64>,
+        /// Runs per configuration (the median time is reported).
+        #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(u32).range(1..=100))]
+        repeat: u32,
+        /// Only the item's own method and intersect method.
+        #[arg(long, conflicts_with = "baselines")]
+        own_method_only: bool,
+        /// Also the 2003 baselines (intersect newton / march), which can be very slow.
+        #[arg(long)]
+        baselines: bool,
+        /// The SVG plot's path (the CSV goes beside it); default: next to the scene's output.
+        #[arg(short, long)]
+        output: Option<PathBuf>,
+    },
+    /// Bake many scenes in one process across cores: one progress bar, a summary table; a failed
+    /// scene does not stop the others, and the exit code names that some failed.
+    Batch {
+        /// The scene files (TOML).
+        #[arg(required = true)]
+        scenes: Vec<PathBuf>,
+        /// Write every output into this folder as <scene stem>.glb (or .gltf).
+        #[arg(short, long)]
+        output: Option<PathBuf>,
+        /// Threads (default: RAYON_NUM_THREADS or all cores).
+        #[arg(long, value_parser = clap::value_parser!(u32).range(1..=4096))]
+        jobs: Option<u32>,
+        /// Bake only scenes k with k mod n = i (i/n, 0 <= i < n), for spreading a batch over
+        /// machines.
+        #[arg(long)]
+        shard: Option<slidecast::batch::Shard>,
+        /// Do not refine.
+        #[arg(long)]
+        no_refine: bool,
+        /// Print only the failures.
+        #[arg(short, long)]
+        quiet: bool,
+    },
+}
+
+fn batch_command(
+    scenes: Vec<PathBuf>,
+    output: Option<PathBuf>,
+    jobs: Option<u32>,
+    shard: Option<slidecast::batch::Shard>,
+    no_refine: bool,
+    quiet: bool,
+) -> ExitCode {
+    use slidecast::batch::{BatchOptions, run_batch, summary};
+    use std::io::IsTerminal;
+    let options = BatchOptions {
+        out_dir: output,
+        jobs: jobs.map(|j| j as usize),
+        shard,
+        no_refine,
+    };
+    let count = match shard {
+        Some(s) => s.select(&scenes).len(),
+        None => scenes.len(),
+    };
+    let bar = (!quiet && std::io::stderr().is_terminal()).then(|| {
+        let bar = indicatif::ProgressBar::new(count as u64);
+        if let Ok(style) =
+            indicatif::ProgressStyle::with_template("{bar:40} {pos}/{len} scenes, {elapsed} {msg}")
+        {
+            bar.set_style(style);
+        }
+        bar
+    });
+    let report = run_batch(&scenes, &options, |o| {
+        if let Some(bar) = &bar {
+            bar.set_message(o.scene.display().to_string());
+            bar.inc(1);
+        }
+    });
+    if let Some(bar) = &bar {
+        bar.finish_and_clear();
+    }
+    let report = match report {
+        Ok(r) => r,
+        Err(e) => {
+            eprintln!("error: {e}");
+            return ExitCode::from(1);
+        }
+    };
+    if !quiet {
+        print!("{}", summary(&report));
+    }
+    let failed = report.failed();
+    if failed.is_empty() {
+        return ExitCode::SUCCESS;
+    }
+    for f in &failed {
+        if let Err(e) = &f.result {
+            eprintln!("error: {}: {}", f.scene.display(), e.message);
+        }
+    }
+    eprintln!(
+        "error: {} of {} scenes failed: {}",
+        failed.len(),
+        report.outcomes.len(),
+        failed
+            .iter()
+            .map(|f| f.scene.display().to_string())
+            .collect::<Vec<_>>()
+            .join(", ")
+    );
+    let all_bad_input = failed
+        .iter()
+        .all(|f| f.result.as_ref().is_err_and(|e| e.bad_input));
+    ExitCode::from(if all_bad_input { 2 } else { 1 })
+}
+
+fn sweep_command(
+    scene_path: Option<PathBuf>,
+    tolerances: Vec<f64>,
+    repeat: u32,
+    own_method_only: bool,
+    baselines: bool,
+    output: Option<PathBuf>,
+) -> ExitCode {
+    use slidecast::sweep::{
+        SweepOptions, csv, sweep, sweep_paths, table_header, table_line, write_svg,
+    };
+    let scene = match load(scene_path.as_deref()) {
+        Ok(s) => s,
+        Err(e) => {
+            eprintln!("error: {e}");
+            return ExitCode::from(2);
+        }
+    };
+    let fail = |e: slidecast::sweep::SweepError| {
+        eprintln!("error: {e}");
+        ExitCode::from(if e.is_bad_input() { 2 } else { 1 })
+    };
+    let (csv_path, svg_path) = match output {
+        Some(svg) => (svg.with_extension("csv"), svg),
+        None => sweep_paths(&scene),
+    };
+    let scratch = std::env::temp_dir().join(format!("slidecast-sweep-{}", std::process::id()));
+    if let Err(e) = std::fs::create_dir_all(&scratch) {
+        eprintln!("error: {}: {e}", scratch.display());
+        return ExitCode::from(1);
+    }
+    let options = SweepOptions {
+        tolerances,
+        repeat: repeat as usize,
+        all_ways: !own_method_only,
+        baselines,
+    };
+    println!("{}", table_header());
+    let rows = sweep(&scene, &options, &scratch, |r| {
+        println!("{}", table_line(r))
+    });
+    let _ = std::fs::remove_dir_all(&scratch);
+    let rows = match rows {
+        Ok(r) => r,
+        Err(e) => return fail(e),
+    };
+    let title = format!(
+        "slidecast sweep: {} (time against measured error)",
+        scene.path.display()
+    );
+    if let Err(e) = write_svg(&rows, &svg_path, &title) {
+        return fail(e);
+    }
+    if let Err(e) = std::fs::write(&csv_path, csv(&rows)) {
+        eprintln!("error: {}: {e}", csv_path.display());
+        return ExitCode::from(1);
+    }
+    eprintln!("wrote {} and {}", svg_path.display(), csv_path.display());
+    ExitCode::SUCCESS
+}
+
+/// `WxH` with both sides in 1..=MAX_SIDE.
+fn parse_size(s: &str) -> Result<(u32, u32), String> {
+    let (w, h) = s
+        .split_once(['x', 'X'])
+        .ok_or_else(|| format!("`{s}` is not WxH (e.g. 512x512)"))?;
+    let side = |v: &str| {
+        v.trim()
+            .parse::<u32>()
+            .map_err(|_| format!("`{v}` in `{s}` is not a whole number of pixels"))
+    };
+    let (w, h) = (side(w)?, side(h)?);
+    slidecast::render::check_size(w, h).map_err(|e| e.to_string())?;
+    Ok((w, h))
+}
+
+/// The default output of a render: out/<stem><suffix>.png.
+fn render_output(scene: Option<&std::path::Path>, suffix: &str) -> PathBuf {
+    let stem = scene
+        .and_then(|p| p.file_stem())
+        .and_then(|s| s.to_str())
+        .unwrap_or("demo");
+    PathBuf::from("out").join(format!("{stem}{suffix}.png"))
+}
+
+fn render_command(
+    scene_path: Option<PathBuf>,
+    frame: u32,
+    output: Option<PathBuf>,
+    size: Option<(u32, u32)>,
+    mode: slidecast::render::RenderMode,
+    no_refine: bool,
+    quiet: bool,
+) -> ExitCode {
+    use slidecast::render::{RenderMode, RenderOptions, default_size, render, write_png};
+    let fail = |e: slidecast::render::RenderError| {
+        eprintln!("error: {e}");
+        ExitCode::from(if e.is_bad_input() { 2 } else { 1 })
+    };
+    let scene = match load(scene_path.as_deref()) {
+        Ok(s) => s,
+        Err(e) => {
+            eprintln!("error: {e}");
+            return ExitCode::from(2);
+        }
+    };
+    let (width, height) = match size.map_or_else(|| default_size(&scene, 768), Ok) {
+        Ok(s) => s,
+        Err(e) => return fail(e),
+    };
+    let options = RenderOptions {
+        frame,
+        width,
+        height,
+        no_refine,
+    };
+    let rendered = match render(&scene, mode, &options) {
+        Ok(r) => r,
+        Err(e) => return fail(e),
+    };
+    let suffix = match mode {
+        RenderMode::Raster => "",
+        RenderMode::Reference => ".reference",
+        RenderMode::Diff => ".diff",
+    };
+    let file = output.unwrap_or_else(|| render_output(scene_path.as_deref(), suffix));
+    if let Err(e) = write_png(&file, &rendered.image) {
+        return fail(e);
+    }
+    if let Some(d) = &rendered.diff {
+        println!(
+            "texture error max {:.4} / p99 {:.4} texels over {} pixels ({} on silhouettes, measured along the normal; tolerance {}); {} pixels see different items; {} silhouette pixels unresolved (ray difference up to {:.3} texels)",
+            d.max,
+            d.p99,
+            d.compared,
+            d.grazing,
+            scene.output.tolerance,
+            d.mismatched,
+            d.unresolved,
+            d.unresolved_max
+        );
+    }
+    if !quiet {
+        eprintln!(
+            "wrote {} ({width}x{height}, frame {frame}; bake {:.3} s, raster {:.3} s, reference {:.3} s)",
+            file.display(),
+            rendered.bake_seconds,
+            rendered.raster_seconds,
+            rendered.reference_seconds
+        );
+    }
+    ExitCode::SUCCESS
 }
 
 fn print_report(report: &BakeReport) {
@@ -170,6 +469,47 @@ fn main() -> ExitCode {
         }
     };
     match cli.command {
+        Command::Batch {
+            scenes,
+            output,
+            jobs,
+            shard,
+            no_refine,
+            quiet,
+        } => batch_command(scenes, output, jobs, shard, no_refine, quiet),
+        Command::Sweep {
+            scene,
+            tolerances,
+            repeat,
+            own_method_only,
+            baselines,
+            output,
+        } => sweep_command(
+            scene,
+            tolerances,
+            repeat,
+            own_method_only,
+            baselines,
+            output,
+        ),
+        Command::Render {
+            scene,
+            frame,
+            output,
+            size,
+            reference,
+            diff,
+            no_refine,
+            quiet,
+        } => {
+            use slidecast::render::RenderMode;
+            let mode = match (reference, diff) {
+                (_, true) => RenderMode::Diff,
+                (true, false) => RenderMode::Reference,
+                (false, false) => RenderMode::Raster,
+            };
+            render_command(scene, frame, output, size, mode, no_refine, quiet)
+        }
         Command::Bake {
             scene,
             output,

@@ -142,18 +142,8 @@ pub fn bake_scene_watched(
             });
         }
     }
-    if !scene.illusions.is_empty() {
-        return Err(BakeError::Unsupported {
-            path: scene.path.clone(),
-            message: "[[illusion]] bakes are not in this version yet; bake the [[projection]] and [[reflection]] tables only".into(),
-        });
-    }
     let started = Instant::now();
-    scene.check_frames()?;
-    let poses: Vec<Pose> = (0..scene.output.frames)
-        .into_par_iter()
-        .map(|f| scene.pose(f))
-        .collect::<Result<_, _>>()?;
+    let poses = checked_poses(scene)?;
     let mut timings = Timings {
         pose: started.elapsed(),
         ..Timings::default()
@@ -694,6 +684,29 @@ pub fn load(path: Option<&Path>) -> Result<Scene, SceneError> {
             Path::new("."),
         ),
     }
+}
+
+/// The document a bake of `scene` would write, without writing it (for `slidecast render` and
+/// the sweep): the same checks as [`bake_scene`], every frame posed, [`build_export`]'s meshes.
+pub fn build_export_for(scene: &Scene, options: &BakeOptions) -> Result<ExportScene, BakeError> {
+    let poses = checked_poses(scene)?;
+    Ok(build_export(scene, &poses, options, &Silent, &mut Timings::default()).0)
+}
+
+/// Every frame's pose, after the checks a bake needs: the bakes the scene asks for exist, and
+/// every expression is finite at every frame.
+fn checked_poses(scene: &Scene) -> Result<Vec<Pose>, BakeError> {
+    if !scene.illusions.is_empty() {
+        return Err(BakeError::Unsupported {
+            path: scene.path.clone(),
+            message: "[[illusion]] bakes are not in this version yet; bake the [[projection]] and [[reflection]] tables only".into(),
+        });
+    }
+    scene.check_frames()?;
+    Ok((0..scene.output.frames)
+        .into_par_iter()
+        .map(|f| scene.pose(f))
+        .collect::<Result<_, _>>()?)
 }
 
 #[cfg(test)]
