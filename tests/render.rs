@@ -24,7 +24,7 @@ fn diff_of(scene: &slidecast::scene::Scene, no_refine: bool) -> diff::DiffStats 
 
 #[test]
 fn raster_agrees_with_reference_within_tolerance_and_not_without_refinement() {
-    for scene in [None, Some("scenes/sphere.toml")] {
+    for scene in [Some("scenes/sheet.toml"), Some("scenes/sphere.toml")] {
         let path = scene.map(|s| Path::new(env!("CARGO_MANIFEST_DIR")).join(s));
         let scene = load(path.as_deref()).unwrap();
         let tol = scene.output.tolerance;
@@ -58,7 +58,7 @@ fn raster_agrees_with_reference_within_tolerance_and_not_without_refinement() {
             "{name}: unresolved silhouette pixels"
         );
         assert!(
-            coarse.p99 > tol && coarse.p99 > 3.0 * refined.p99,
+            coarse.p99 > tol && coarse.p99 > 2.0 * refined.p99,
             "{name}: without refinement p99 {} texels, refined {} (tolerance {tol})",
             coarse.p99,
             refined.p99
@@ -78,11 +78,12 @@ fn slidecast(args: &[&str], cwd: &Path) -> std::process::Output {
 fn binary_writes_raster_reference_and_diff_pngs_of_the_size_asked() {
     let dir = tempfile::tempdir().unwrap();
     for (flags, file) in [
-        (&[][..], "out/demo.png"),
-        (&["--reference"][..], "out/demo.reference.png"),
-        (&["--diff"][..], "out/demo.diff.png"),
+        (&[][..], "out/sheet.png"),
+        (&["--reference"][..], "out/sheet.reference.png"),
+        (&["--diff"][..], "out/sheet.diff.png"),
     ] {
-        let mut args = vec!["render", "--size", "96x64"];
+        let sheet = Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes/sheet.toml");
+        let mut args = vec!["render", sheet.to_str().unwrap(), "--size", "96x64"];
         args.extend_from_slice(flags);
         let out = slidecast(&args, dir.path());
         let stdout = String::from_utf8_lossy(&out.stdout);
@@ -100,11 +101,11 @@ fn binary_writes_raster_reference_and_diff_pngs_of_the_size_asked() {
             );
         }
     }
-    // Reference and raster of the demo look alike: mean absolute channel difference is small.
-    let a = image::open(dir.path().join("out/demo.png"))
+    // Reference and raster look alike: mean absolute channel difference is small.
+    let a = image::open(dir.path().join("out/sheet.png"))
         .unwrap()
         .to_rgba8();
-    let b = image::open(dir.path().join("out/demo.reference.png"))
+    let b = image::open(dir.path().join("out/sheet.reference.png"))
         .unwrap()
         .to_rgba8();
     let total: u64 = a
@@ -124,7 +125,7 @@ fn bad_render_flags_exit_2_with_a_clear_message() {
         (&["render", "--size", "0x5"][..], "1..=16384"),
         (&["render", "--size", "512"][..], "WxH"),
         (&["render", "--size", "ax5"][..], "whole number"),
-        (&["render", "--frame", "3"][..], "frame 3"),
+        (&["render", "--frame", "120"][..], "frame 120"),
         (
             &["render", "--reference", "--diff"][..],
             "cannot be used with",

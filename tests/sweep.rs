@@ -1,6 +1,7 @@
 //! `slidecast sweep`: the measured error falls as the tolerance tightens (and what it costs
 //! grows); the binary prints the table and writes the SVG plot and CSV next to the output.
 
+use std::path::Path;
 use std::process::Command;
 
 use slidecast::run::load;
@@ -8,7 +9,8 @@ use slidecast::sweep::{SweepOptions, sweep};
 
 #[test]
 fn error_column_decreases_as_tolerance_tightens() {
-    let scene = load(None).unwrap();
+    let mut scene = load(None).unwrap();
+    scene.output.frames = 1; // the demo's first frame as a still
     let dir = tempfile::tempdir().unwrap();
     let options = SweepOptions {
         tolerances: vec![2.0, 1.0, 0.5, 0.25],
@@ -66,7 +68,16 @@ fn error_column_decreases_as_tolerance_tightens() {
 fn binary_prints_the_table_and_writes_svg_and_csv_next_to_the_output() {
     let dir = tempfile::tempdir().unwrap();
     let out = Command::new(env!("CARGO_BIN_EXE_slidecast"))
-        .args(["sweep", "--tolerances", "2,1", "--own-method-only"])
+        .args([
+            "sweep",
+            Path::new(env!("CARGO_MANIFEST_DIR"))
+                .join("scenes/sheet.toml")
+                .to_str()
+                .unwrap(),
+            "--tolerances",
+            "2,1",
+            "--own-method-only",
+        ])
         .current_dir(dir.path())
         .output()
         .unwrap();
@@ -80,9 +91,9 @@ fn binary_prints_the_table_and_writes_svg_and_csv_next_to_the_output() {
     assert_eq!(lines.len(), 3, "header and two rows: {stdout}");
     assert!(lines[0].contains("time ms") && lines[0].contains("max texel"));
     assert!(lines[1].contains("projection:lamp:sheet") && lines[1].contains("slide/robust"));
-    let svg = std::fs::read_to_string(dir.path().join("out/demo.sweep.svg")).unwrap();
+    let svg = std::fs::read_to_string(dir.path().join("out/sheet.sweep.svg")).unwrap();
     assert!(svg.starts_with("<svg") && svg.contains("bake time (ms)"));
-    let csv = std::fs::read_to_string(dir.path().join("out/demo.sweep.csv")).unwrap();
+    let csv = std::fs::read_to_string(dir.path().join("out/sheet.sweep.csv")).unwrap();
     assert_eq!(csv.lines().count(), 3, "{csv}");
     // Bad tolerances are bad input.
     for bad in ["0", "-1", "x"] {
