@@ -6,10 +6,13 @@
 //!   into the slide and clipped exactly), with shadows.
 //! - [`refine`]: conforming longest-edge bisection shared by the bakes.
 //! - [`error`]: the texture error in texels that drives refinement and is reported.
+//! - [`illusion`]: the illusion cloud, congruent copies of the slide triangles on the eye's rays
+//!   (perspective-three-point per triangle), visible from the eye only.
 //! - [`clip`]: exact clipping of triangles against the slide rectangle and the slide plane.
 
 pub mod clip;
 pub mod error;
+pub mod illusion;
 pub mod projection;
 pub mod refine;
 
@@ -52,6 +55,9 @@ pub struct BakeStats {
     pub error_fallbacks: u64,
     /// Edges where the picture breaks (shadow border, silhouette, miss) and was split exactly.
     pub border_edges: usize,
+    /// Illusion triangles (summed over a clip's frames) placed by the fallback because P3P had
+    /// no solution (see [`illusion`]).
+    pub p3p_fallbacks: u64,
 }
 
 /// `g = brightness + |l . n| (1 - brightness)`, the thesis's shading, with `l` the unit
