@@ -74,6 +74,12 @@ fn print_report(report: &BakeReport) {
                 String::new()
             },
         );
+        if item.node.starts_with("illusion:") {
+            eprintln!(
+                "{}: {} triangles fell back (no P3P solution)",
+                item.node, s.p3p_fallbacks
+            );
+        }
     }
     eprintln!("wrote {} ({} bytes)", report.file.display(), report.bytes);
 }

@@ -7,6 +7,7 @@ use std::path::{Path, PathBuf};
 
 use glam::{DVec2, DVec3};
 
+use crate::bake::illusion::{IllusionInput, bake_illusion_clip};
 use crate::bake::projection::{ProjectionInput, bake_projection, bake_projection_clip};
 use crate::bake::{BakeStats, BakedMesh};
 use crate::export::{
@@ -110,10 +111,10 @@ pub fn bake_scene(scene: &Scene, options: &BakeOptions) -> Result<BakeReport, Ba
             });
         }
     }
-    if !scene.illusions.is_empty() || !scene.reflections.is_empty() {
+    if !scene.reflections.is_empty() {
         return Err(BakeError::Unsupported {
             path: scene.path.clone(),
-            message: "[[illusion]] and [[reflection]] bakes are not in this version yet; bake the [[projection]] tables only".into(),
+            message: "[[reflection]] bakes are not in this version yet; bake the [[projection]] and [[illusion]] tables only".into(),
         });
     }
     scene.check_frames()?;
@@ -383,6 +384,7 @@ fn clip_stats(frames: &[BakedMesh]) -> BakeStats {
         s.unconverged = s.unconverged.max(f.stats.unconverged);
         s.missed_rays += f.stats.missed_rays;
         s.error_fallbacks += f.stats.error_fallbacks;
+        s.p3p_fallbacks += f.stats.p3p_fallbacks;
     }
     s
 }
@@ -483,6 +485,48 @@ fn build_export(
         let frames: Vec<ExportMesh> = baked
             .iter()
             .map(|m| projection_mesh(&node, m, slide, &stats))
+            .collect();
+        let encoding = encode_item(&mut export, &node, frames, &times);
+        items.push(ItemReport {
+            node,
+            stats,
+            tolerance: scene.output.tolerance,
+            encoding,
+            frames: which.len(),
+        });
+    }
+    // Illusions: the cloud of congruent slide triangles on the eye's rays (bake::illusion).
+    for def in &scene.illusions {
+        let p = &scene.projections[def.projection];
+        let node = format!(
+            "illusion:{}:{}",
+            scene.projectors[p.projector].name, scene.surfaces[p.surface].name
+        );
+        let slide = scene.projectors[p.projector].slide;
+        let moves = scene.surfaces[p.surface].moves()
+            || scene.projector_moves(p.projector)
+            || p.brightness.moves()
+            || poses.iter().any(|q| q.eye != pose.eye);
+        let which: &[Pose] = if moves { poses } else { &poses[..1] };
+        let inputs: Vec<IllusionInput> = which
+            .iter()
+            .map(|q| IllusionInput {
+                projection: projection_input(scene, q, def.projection, options),
+                view: q.eye,
+                solver: def.solver,
+            })
+            .collect();
+        let baked = bake_illusion_clip(&inputs);
+        let stats = clip_stats(&baked);
+        let frames: Vec<ExportMesh> = baked
+            .iter()
+            .map(|m| {
+                let mut mesh = projection_mesh(&node, m, slide, &stats);
+                let mut extras = item_extras("illusion", &stats);
+                extras["slidecast"]["p3p_fallbacks"] = stats.p3p_fallbacks.into();
+                mesh.extras = Some(extras);
+                mesh
+            })
             .collect();
         let encoding = encode_item(&mut export, &node, frames, &times);
         items.push(ItemReport {
