@@ -27,7 +27,7 @@ fn sample_scenes() -> Vec<PathBuf> {
 }
 
 /// Checks a baked file by reading it back: node names, attributes, texture, extras within
-/// tolerance. Returns the names of the projection nodes.
+/// tolerance. Returns the names of the baked nodes (projections and illusions).
 fn check_readback(path: &Path, tolerance: f64) -> Vec<String> {
     let (doc, buffers, images) =
         gltf::import(path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
@@ -54,7 +54,9 @@ fn check_readback(path: &Path, tolerance: f64) -> Vec<String> {
     let mut projections = Vec::new();
     for node in doc.nodes() {
         let Some(name) = node.name() else { continue };
-        if !name.starts_with("projection:") {
+        // baked items: projections and illusion clouds
+        let kind = name.split(':').next().unwrap_or_default();
+        if kind != "projection" && kind != "illusion" {
             continue;
         }
         projections.push(name.to_string());
@@ -90,7 +92,7 @@ fn check_readback(path: &Path, tolerance: f64) -> Vec<String> {
         let extras: serde_json::Value =
             serde_json::from_str(node.extras().as_ref().expect("extras").get()).unwrap();
         let s = &extras["slidecast"];
-        assert_eq!(s["kind"], "projection");
+        assert_eq!(s["kind"], kind);
         assert!(s["triangles"].as_u64().unwrap() > 0, "{name}: no triangles");
         let max = s["error_texels"]["max"].as_f64().unwrap();
         let p99 = s["error_texels"]["p99"].as_f64().unwrap();
