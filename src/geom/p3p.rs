@@ -104,6 +104,20 @@ use crate::geom::poly;
 /// Machine epsilon of `f64`, the unit of the relative tolerances below.
 const EPS: f64 = f64::EPSILON;
 
+/// `max(a, b)` as one `maxsd` (`f64::max` costs five instructions for its NaN rule). A NaN in
+/// `a` is dropped; every caller checks finiteness where a NaN could arise (see the module docs'
+/// "Output").
+#[inline(always)]
+fn fmax(a: f64, b: f64) -> f64 {
+    if a > b { a } else { b }
+}
+
+/// Largest absolute value of three.
+#[inline(always)]
+fn amax3(a: f64, b: f64, c: f64) -> f64 {
+    fmax(fmax(a.abs(), b.abs()), c.abs())
+}
+
 /// Most solutions a P3P problem has with all depths positive.
 pub const MAX_SOLUTIONS: usize = 4;
 
@@ -208,13 +222,10 @@ impl P3pSolutions {
     /// Adds a polished solution unless it duplicates one already present (then the one with
     /// the lower residual is kept). When full, a better solution replaces the worst.
     fn insert(&mut self, l: [f64; 3], r: f64) {
-        let m = l[0].max(l[1]).max(l[2]);
+        let m = fmax(fmax(l[0], l[1]), l[2]);
         for i in 0..self.len {
             let s = self.sols[i];
-            let d = (s.x - l[0])
-                .abs()
-                .max((s.y - l[1]).abs())
-                .max((s.z - l[2]).abs());
+            let d = amax3(s.x - l[0], s.y - l[1], s.z - l[2]);
             if d <= DEDUP_REL * m {
                 if r < self.res[i] {
                     self.sols[i] = Depths::from_arr(l);
@@ -313,7 +324,7 @@ impl Problem {
         let unit = |v: DVec3| {
             let l = v.length();
             if l.is_finite() && l > 0.0 {
-                let u = v / l;
+                let u = v * (1.0 / l);
                 if u.is_finite() { Some(u) } else { None }
             } else {
                 None
@@ -325,11 +336,12 @@ impl Problem {
             0.5 * (ub - uc).length_squared(),
             0.5 * (uc - ua).length_squared(),
         ];
-        let scale = ab.max(bc).max(ca);
+        let scale = fmax(fmax(ab, bc), ca);
+        let inv_scale = 1.0 / scale;
         let mut s = [0.0; 3];
         let mut inv_s = [0.0; 3];
         for i in 0..3 {
-            let r = sides[i] / scale;
+            let r = sides[i] * inv_scale;
             s[i] = r * r;
             if !(s[i] > 0.0) {
                 return None; // a side underflows next to the largest: degenerate input
@@ -359,12 +371,23 @@ impl Problem {
     /// Max relative residual `|Q_k − s_k| / s_k` (NaN-safe: non-finite gives ∞).
     #[inline(always)]
     fn residual(&self, l: &[f64; 3]) -> f64 {
-        let f = self.f(l);
-        let r = (f[0] * self.inv_s[0])
-            .abs()
-            .max((f[1] * self.inv_s[1]).abs())
-            .max((f[2] * self.inv_s[2]).abs());
-        if r.is_finite() { r } else { f64::INFINITY }
+        self.rel_max(&self.f(l))
+    }
+
+    /// [`Self::residual`] from the equations' values `f = Q − s`.
+    #[inline(always)]
+    fn rel_max(&self, f: &[f64; 3]) -> f64 {
+        let r = amax3(
+            f[0] * self.inv_s[0],
+            f[1] * self.inv_s[1],
+            f[2] * self.inv_s[2],
+        );
+        // the sum carries a NaN that `amax3` may drop
+        if (r + f[0] + f[1] + f[2]).is_finite() {
+            r
+        } else {
+            f64::INFINITY
+        }
     }
 
     /// `Σ_k Q_k(l)`, positive definite for distinct rays.
@@ -401,25 +424,19 @@ impl Problem {
             r22 += lam[e] * q * q;
         }
         // Small-angle part K: zero diagonal, K_pq = λ_k k_k. Its congruence with the
-        // orthonormal U = [u0 u1 u2] is formed from the entries directly.
+        // orthonormal U = [u0 u1 u2], written out (u_iᵀ K u_j = Σ_{p<q} K_pq (u_ip u_jq + u_iq u_jp)).
         let kab = lam[0] * self.k[0];
         let kbc = lam[1] * self.k[1];
         let kca = lam[2] * self.k[2];
-        let kmat = Sym3 {
-            d: [0.0; 3],
-            o: [kab, kbc, kca],
-        };
-        let (u0, u1, u2) = (
-            DVec3::splat(1.0 / 3f64.sqrt()),
-            DVec3::new(H, -H, 0.0),
-            DVec3::new(1.0 / 6f64.sqrt(), 1.0 / 6f64.sqrt(), -2.0 / 6f64.sqrt()),
-        );
-        let k00 = kmat.form(u0, u0);
-        let k01 = kmat.form(u0, u1);
-        let k02 = kmat.form(u0, u2);
-        let k11 = kmat.form(u1, u1);
-        let k12 = kmat.form(u1, u2);
-        let k22 = kmat.form(u2, u2);
+        const S6: f64 = 0.408_248_290_463_863; // 1/√6
+        const S3: f64 = 0.577_350_269_189_625_8; // 1/√3
+        const S18: f64 = 0.235_702_260_395_515_84; // 1/(3√2)
+        let k00 = (2.0 / 3.0) * (kab + kbc + kca);
+        let k01 = (kca - kbc) * S6;
+        let k02 = (2.0 * kab - kbc - kca) * S18;
+        let k11 = -kab;
+        let k12 = (kbc - kca) * S3;
+        let k22 = (kab - 2.0 * (kbc + kca)) * (1.0 / 3.0);
         let is = pre.inv_sigma;
         Sym3 {
             d: [k00 * is * is, r11 + k11, r22 + k22],
@@ -438,9 +455,9 @@ impl Problem {
         }
         let t = t2.sqrt().copysign(d[0] + d[1] + d[2]);
         let l = [t * d[0], t * d[1], t * d[2]];
-        let m = l[0].abs().max(l[1].abs()).max(l[2].abs());
+        let m = amax3(l[0], l[1], l[2]);
         let floor = -NEG_DEPTH_REL * m;
-        if l[0] < floor || l[1] < floor || l[2] < floor || !m.is_finite() {
+        if l[0] < floor || l[1] < floor || l[2] < floor || !(m + l[0] + l[1] + l[2]).is_finite() {
             return None;
         }
         Some(l)
@@ -448,13 +465,13 @@ impl Problem {
 
     /// Newton polish; returns the polished point and its residual.
     fn polish(&self, mut l: [f64; 3]) -> ([f64; 3], f64) {
-        let mut r = self.residual(&l);
+        let mut f = self.f(&l);
+        let mut r = self.rel_max(&f);
         let [c0, c1, c2] = self.c;
         for _ in 0..POLISH_MAX_ITERS {
             if r <= POLISH_DONE {
                 break;
             }
-            let f = self.f(&l);
             let (x, y, z) = (l[0], l[1], l[2]);
             // J = [[a0, a1, 0], [0, b1, b2], [e0, 0, e2]]
             let (a0, a1) = (2.0 * (x - c0 * y), 2.0 * (y - c0 * x));
@@ -470,16 +487,18 @@ impl Problem {
             let dx = (f0 * b1 * e2 - a1 * f1 * e2 + a1 * b2 * f2) * inv;
             let dy = (a0 * f1 * e2 - a0 * b2 * f2 + f0 * b2 * e0) * inv;
             let dz = (a0 * b1 * f2 + a1 * f1 * e0 - f0 * b1 * e0) * inv;
-            let m = x.abs().max(y.abs()).max(z.abs());
-            if !(dx.abs().max(dy.abs()).max(dz.abs()) <= POLISH_MAX_STEP_REL * m) {
+            let m = amax3(x, y, z);
+            if !(amax3(dx, dy, dz) <= POLISH_MAX_STEP_REL * m) || !(dx + dy + dz).is_finite() {
                 break;
             }
             let n = [x + dx, y + dy, z + dz];
-            let rn = self.residual(&n);
+            let fnew = self.f(&n);
+            let rn = self.rel_max(&fnew);
             if !(rn < r) {
                 break;
             }
             l = n;
+            f = fnew;
             r = rn;
         }
         (l, r)
@@ -595,12 +614,21 @@ impl Sym3 {
         }
     }
 
-    /// `uᵀ A v`.
+    /// `A v`.
     #[inline(always)]
-    fn form(&self, u: DVec3, v: DVec3) -> f64 {
-        u.x * (self.d[0] * v.x + self.o[0] * v.y + self.o[2] * v.z)
-            + u.y * (self.o[0] * v.x + self.d[1] * v.y + self.o[1] * v.z)
-            + u.z * (self.o[2] * v.x + self.o[1] * v.y + self.d[2] * v.z)
+    fn mul(&self, v: DVec3) -> DVec3 {
+        DVec3::new(
+            self.d[0] * v.x + self.o[0] * v.y + self.o[2] * v.z,
+            self.o[0] * v.x + self.d[1] * v.y + self.o[1] * v.z,
+            self.o[2] * v.x + self.o[1] * v.y + self.d[2] * v.z,
+        )
+    }
+
+    /// The restriction `(uᵀAu, uᵀAw, wᵀAw)` to `span(u, w)`.
+    #[inline(always)]
+    fn restrict(&self, u: DVec3, w: DVec3) -> (f64, f64, f64) {
+        let (au, aw) = (self.mul(u), self.mul(w));
+        (u.dot(au), u.dot(aw), w.dot(aw))
     }
 }
 
@@ -641,16 +669,17 @@ fn onb(n: DVec3) -> (DVec3, DVec3) {
 /// gives one double root.
 #[inline(always)]
 fn binary_roots(a: f64, b: f64, c: f64, out: &mut [(f64, f64); 2]) -> usize {
-    let m = a.abs().max(b.abs()).max(c.abs());
-    if !(m > 0.0 && m.is_finite()) {
+    let m = amax3(a, b, c);
+    if !(m > 0.0 && (m + a + b + c).is_finite()) {
         return 0;
     }
-    let (a, b, c) = (a / m, b / m, c / m);
+    let inv = 1.0 / m;
+    let (a, b, c) = (a * inv, b * inv, c * inv);
     let disc = b * b - a * c;
     if !(disc >= -DOUBLE_ROOT_REL) {
         return 0;
     }
-    let sq = disc.max(0.0).sqrt();
+    let sq = fmax(disc, 0.0).sqrt();
     let q = -(b + sq.copysign(b));
     if q == 0.0 {
         // b = 0 and ac = 0 (within the double-root band): a double root on an axis.
@@ -669,6 +698,23 @@ fn binary_roots(a: f64, b: f64, c: f64, out: &mut [(f64, f64); 2]) -> usize {
     2
 }
 
+/// A cube root to about 1e-5 relative: the exponent divided by three in the bit pattern, then
+/// one Halley step (cubic convergence). The cubic's roots are Newton-refined after it, so this
+/// replaces libm's correctly rounded `cbrt` (a tenth of the solver's time) at no loss.
+/// Zero, subnormal and non-finite input take `f64::cbrt`.
+#[inline(always)]
+fn cbrt_rough(x: f64) -> f64 {
+    let a = x.abs();
+    if !(a >= f64::MIN_POSITIVE && a <= f64::MAX) {
+        return x.cbrt();
+    }
+    // bits/3 + (2/3)·bias, with the usual offset that centres the error
+    let y = f64::from_bits(a.to_bits() / 3 + 0x2A9F_7893_782D_A1CE);
+    let y3 = y * y * y;
+    let y = y * (y3 + 2.0 * a) / (2.0 * y3 + a);
+    y.copysign(x)
+}
+
 /// Real roots of `c₀ γ³ + c₁ γ² + c₂ γ + c₃` by the closed form (Cardano with the
 /// cancellation-free choice of cube root when there is one real root; the trigonometric form
 /// for the dominant root and deflation to a quadratic when there are three), each refined by
@@ -681,7 +727,8 @@ fn cubic_real_roots(c: [f64; 4]) -> Option<([f64; 3], usize)> {
     if !(c[0] != 0.0) {
         return None;
     }
-    let (b, cc, d) = (c[1] / c[0], c[2] / c[0], c[3] / c[0]);
+    let inv = 1.0 / c[0];
+    let (b, cc, d) = (c[1] * inv, c[2] * inv, c[3] * inv);
     let b3 = b * (1.0 / 3.0);
     let p = cc - b * b3;
     let q = (2.0 / 27.0) * b * b * b - b3 * cc + d;
@@ -705,7 +752,7 @@ fn cubic_real_roots(c: [f64; 4]) -> Option<([f64; 3], usize)> {
     let mut out = [0.0; 3];
     if disc > 0.0 {
         // One real root: u³ = −q/2 − sign(q)√disc (no cancellation), t = u − p/(3u).
-        let u = (-0.5 * q - disc.sqrt().copysign(q)).cbrt();
+        let u = cbrt_rough(-0.5 * q - disc.sqrt().copysign(q));
         let t = if u != 0.0 { u - p / (3.0 * u) } else { 0.0 };
         out[0] = newton(t - b3);
         return if out[0].is_finite() {
@@ -715,7 +762,7 @@ fn cubic_real_roots(c: [f64; 4]) -> Option<([f64; 3], usize)> {
         };
     }
     // Three real roots (p ≤ 0): dominant t = 2√(−p/3)·cos(θ/3) with the sign of −q.
-    let m = (-p * (1.0 / 3.0)).max(0.0).sqrt();
+    let m = fmax(-p * (1.0 / 3.0), 0.0).sqrt();
     let arg = if m > 0.0 {
         (-0.5 * q / (m * m * m)).clamp(-1.0, 1.0)
     } else {
@@ -777,7 +824,7 @@ pub fn solve_lambda_twist(a: DVec3, b: DVec3, c: DVec3, ab: f64, bc: f64, ca: f6
     let mut lam2 = [0.0; 3];
     lam2[i] = pb.s[l];
     lam2[l] = -pb.s[i];
-    let kmax = pb.k[0].max(pb.k[1]).max(pb.k[2]);
+    let kmax = fmax(fmax(pb.k[0], pb.k[1]), pb.k[2]);
     if !(kmax > 0.0) {
         return out; // all three rays coincide: no finite solution
     }
@@ -813,15 +860,17 @@ pub fn solve_lambda_twist(a: DVec3, b: DVec3, c: DVec3, ab: f64, bc: f64, ca: f6
     let roots = &roots_buf[..n_roots];
 
     // Choose the member that is most clearly a pair of real planes.
-    let mut best: Option<(Sym3, f64)> = None;
+    // (score = num / f2 with f2 > 0, compared by cross-multiplying: no division)
+    let mut best: Option<(Sym3, f64, f64)> = None;
     let mut consider = |m: Sym3| {
         let f2 = m.frob2();
         if !(f2 > 0.0 && f2.is_finite()) {
             return;
         }
-        let score = -(m.adj().d.iter().sum::<f64>()) / f2;
-        if best.is_none_or(|(_, s)| score > s) {
-            best = Some((m, score));
+        let a = m.adj();
+        let num = -(a.d[0] + a.d[1] + a.d[2]);
+        if best.is_none_or(|(_, bn, bf)| num * bf > bn * f2) {
+            best = Some((m, num, f2));
         }
     };
     for &r in roots {
@@ -836,7 +885,7 @@ pub fn solve_lambda_twist(a: DVec3, b: DVec3, c: DVec3, ab: f64, bc: f64, ca: f6
         consider(d1);
         consider(d2);
     }
-    let Some((d0, _)) = best else {
+    let Some((d0, _, _)) = best else {
         return out;
     };
 
@@ -871,15 +920,16 @@ pub fn solve_lambda_twist(a: DVec3, b: DVec3, c: DVec3, ab: f64, bc: f64, ca: f6
     } else {
         let n = nv.normalize();
         let (e1, e2) = onb(n);
-        let (s11, s12, s22) = (d0.form(e1, e1), d0.form(e1, e2), d0.form(e2, e2));
+        let (s11, s12, s22) = d0.restrict(e1, e2);
         let mut dirs = [(0.0, 0.0); 2];
         let nd = binary_roots(s11, s12, s22, &mut dirs);
         if nd == 0 {
             point_only = Some(n);
         }
         for &(al, be) in &dirs[..nd] {
-            let w = (al * e1 + be * e2).normalize_or_zero();
-            if w != DVec3::ZERO {
+            // (w need not be unit: the restrictions below are homogeneous in it)
+            let w = al * e1 + be * e2;
+            if w != DVec3::ZERO && w.is_finite() {
                 planes[n_planes] = (n, w);
                 n_planes += 1;
             }
@@ -891,10 +941,10 @@ pub fn solve_lambda_twist(a: DVec3, b: DVec3, c: DVec3, ab: f64, bc: f64, ca: f6
     }
     for &(u, w) in &planes[..n_planes] {
         // Restrictions of the two generators to span(u, w).
-        let h1 = (d1.form(u, u), d1.form(u, w), d1.form(w, w));
-        let h2 = (d2.form(u, u), d2.form(u, w), d2.form(w, w));
-        let m1 = h1.0.abs().max(h1.1.abs()).max(h1.2.abs());
-        let m2 = h2.0.abs().max(h2.1.abs()).max(h2.2.abs());
+        let h1 = d1.restrict(u, w);
+        let h2 = d2.restrict(u, w);
+        let m1 = amax3(h1.0, h1.1, h1.2);
+        let m2 = amax3(h2.0, h2.1, h2.2);
         let h = if m1 >= m2 { h1 } else { h2 };
         let mut dirs = [(0.0, 0.0); 2];
         let nd = binary_roots(h.0, h.1, h.2, &mut dirs);
@@ -999,8 +1049,8 @@ impl Problem {
     #[inline(always)]
     fn accept_scaled(&self, x: f64, u: f64, v: f64, out: &mut P3pSolutions) {
         let l = [x, u * x, v * x];
-        let m = l[0].abs().max(l[1].abs()).max(l[2].abs());
-        if !m.is_finite() || l[2] < -NEG_DEPTH_REL * m {
+        let m = amax3(l[0], l[1], l[2]);
+        if !(m + l[0] + l[1] + l[2]).is_finite() || l[2] < -NEG_DEPTH_REL * m {
             return;
         }
         self.accept(l, out);
@@ -1016,6 +1066,9 @@ pub fn residual(sol: &Depths, a: DVec3, b: DVec3, c: DVec3, ab: f64, bc: f64, ca
         return f64::INFINITY;
     };
     let l = [sol.x / pb.scale, sol.y / pb.scale, sol.z / pb.scale];
+    if !(l[0] + l[1] + l[2]).is_finite() {
+        return f64::INFINITY;
+    }
     pb.residual(&l)
 }
 
