@@ -268,15 +268,6 @@ impl P3pSolutions {
             }
         }
     }
-
-    fn scaled(mut self, s: f64) -> Self {
-        for d in &mut self.sols[..self.len] {
-            d.x *= s;
-            d.y *= s;
-            d.z *= s;
-        }
-        self
-    }
 }
 
 impl core::fmt::Debug for P3pSolutions {
@@ -520,25 +511,20 @@ impl Problem {
         }
     }
 
-    fn finish(&self, out: P3pSolutions) -> P3pSolutions {
-        let mut out = out.scaled(self.scale);
-        // Scaling can overflow only for sides near f64::MAX; drop anything non-finite.
-        let mut clean = P3pSolutions::default();
+    fn finish(&self, mut out: P3pSolutions) -> P3pSolutions {
+        // Scale back in place; scaling can overflow only for sides near f64::MAX: drop anything
+        // non-finite.
+        let mut n = 0;
         for i in 0..out.len {
             let d = out.sols[i];
-            if d.x.is_finite()
-                && d.y.is_finite()
-                && d.z.is_finite()
-                && d.x > 0.0
-                && d.y > 0.0
-                && d.z > 0.0
-            {
-                clean.sols[clean.len] = d;
-                clean.res[clean.len] = out.res[i];
-                clean.len += 1;
+            let (x, y, z) = (d.x * self.scale, d.y * self.scale, d.z * self.scale);
+            if x.is_finite() && y.is_finite() && z.is_finite() && x > 0.0 && y > 0.0 && z > 0.0 {
+                out.sols[n] = Depths { x, y, z };
+                out.res[n] = out.res[i];
+                n += 1;
             }
         }
-        out = clean;
+        out.len = n;
         out.sort();
         out
     }
@@ -705,7 +691,7 @@ fn binary_roots(a: f64, b: f64, c: f64, out: &mut [(f64, f64); 2]) -> usize {
 #[inline(always)]
 fn cbrt_rough(x: f64) -> f64 {
     let a = x.abs();
-    if !(a >= f64::MIN_POSITIVE && a <= f64::MAX) {
+    if !(f64::MIN_POSITIVE..=f64::MAX).contains(&a) {
         return x.cbrt();
     }
     // bits/3 + (2/3)·bias, with the usual offset that centres the error
