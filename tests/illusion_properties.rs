@@ -356,3 +356,86 @@ fn a_clip_keeps_one_triangle_list_and_collapses_what_is_hidden() {
             .any(|(a, b)| a.at.point != b.at.point)
     );
 }
+
+/// Largest texture error (texels) of a placement at the bake's seven samples, measured
+/// independently: the eye's ray through each sample, its first hit, that point's exact UV.
+fn placement_error(
+    input: &slidecast::bake::projection::ProjectionInput,
+    eye: glam::DVec3,
+    x: [glam::DVec3; 3],
+    uv: [glam::DVec2; 3],
+) -> Option<f64> {
+    let mut worst = 0.0f64;
+    for w in slidecast::bake::error::SAMPLES {
+        let p = x[0] * w[0] + x[1] * w[1] + x[2] * w[2];
+        let shown = uv[0] * w[0] + uv[1] * w[1] + uv[2] * w[2];
+        let hit = input.surface.cast_ray(
+            &Ray::new(eye, p - eye),
+            (0.0, f64::INFINITY),
+            input.intersect,
+        )?;
+        let truth = input.exact_uv(hit.at.point)?;
+        worst = worst.max(((truth - shown) * input.texels).length());
+    }
+    Some(worst)
+}
+
+#[test]
+fn the_chosen_placement_is_the_one_with_the_lower_texture_error() {
+    let b = bake(
+        "position = [14, -18, 11]\ntarget = [0, 0, 0]",
+        SHEET,
+        "lambda-twist",
+        1,
+    );
+    let pose = &b.poses[0];
+    let input = projection_input(&b.scene, pose, 0, &BakeOptions::default());
+    let eye = pose.eye.position;
+    let slide = &pose.projectors[0].frame;
+    let fr = &b.frames[0];
+    let (mut compared, mut two) = (0, 0);
+    for t in (0..fr.mesh.triangles.len()).step_by(7) {
+        let Some(on) = fr.surface[t] else { continue };
+        let v = [0, 1, 2].map(|k| fr.mesh.vertices[3 * t + k]);
+        // away from the eye's silhouettes, where the bake measures along the normal instead
+        if on
+            .iter()
+            .any(|p| (eye - p.point).normalize().dot(p.normal).abs() < 0.3)
+        {
+            continue;
+        }
+        let uv = v.map(|v| v.uv);
+        let side = |i: usize, j: usize| (slide.point_at(uv[i]) - slide.point_at(uv[j])).length();
+        let rays = on.map(|p| p.point - eye);
+        let sols = slidecast::geom::p3p::solve_lambda_twist(
+            rays[0],
+            rays[1],
+            rays[2],
+            side(0, 1),
+            side(1, 2),
+            side(2, 0),
+        );
+        // (a sample whose ray misses at the domain's edge: not comparable)
+        let Some(chosen) = placement_error(&input, eye, v.map(|v| v.at.point), uv) else {
+            continue;
+        };
+        let mut best = f64::INFINITY;
+        for s in sols.iter() {
+            let d = [s.x, s.y, s.z];
+            let x = [0, 1, 2].map(|k| eye + rays[k].normalize() * d[k]);
+            if let Some(e) = placement_error(&input, eye, x, uv) {
+                best = best.min(e);
+            }
+        }
+        two += (sols.len() > 1) as usize;
+        compared += 1;
+        assert!(
+            chosen <= best + 1e-6,
+            "triangle {t}: chosen placement's error {chosen} texels, another's {best}"
+        );
+    }
+    assert!(
+        compared > 200 && two > 100,
+        "compared {compared}, with two placements {two}"
+    );
+}
