@@ -14,6 +14,9 @@ use slidecast::surface::SurfacePoint;
 /// Congruence and on-ray tolerances of the issue (relative).
 const CONGRUENT_REL: f64 = 1e-9;
 const ON_RAY_REL: f64 = 1e-9;
+/// An edge computed from two corners is exact only to the rounding of their coordinates: this
+/// many units in the last place of the larger corner's distance from the origin.
+const ROUNDING_ULPS: f64 = 8.0;
 /// The eye ray through a corner meets the surface where the exact UV is the corner's UV, to this
 /// many texels (the surface point is found by a fresh ray cast, to its own root tolerance).
 const SEEN_UV_TEXELS: f64 = 1e-4;
@@ -171,8 +174,14 @@ fn check_properties(b: &Baked, name: &str) -> (usize, usize) {
                 let a = (slide.point_at(v[i].uv) - slide.point_at(v[j].uv)).length();
                 let c = (v[i].at.point - v[j].at.point).length();
                 let rel = (c - a).abs() / a;
+                // plus the rounding of the corners' coordinates, which dominates only for the
+                // tiny edges of border slivers (micrometres, far below a texel)
+                let floor = ROUNDING_ULPS
+                    * f64::EPSILON
+                    * v[i].at.point.length().max(v[j].at.point.length())
+                    / a;
                 assert!(
-                    rel <= CONGRUENT_REL,
+                    rel <= CONGRUENT_REL + floor,
                     "{name} frame {f} triangle {t}: edge {i}{j} is {c}, slide {a} (relative {rel:e})"
                 );
             }
