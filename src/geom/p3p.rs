@@ -118,6 +118,10 @@ fn amax3(a: f64, b: f64, c: f64) -> f64 {
     fmax(fmax(a.abs(), b.abs()), c.abs())
 }
 
+/// A ray whose squared length is within this of 1 is taken as unit as it is (a few rounding
+/// errors of a normalised vector; dimensionless).
+const UNIT_INPUT_REL: f64 = 4.0 * EPS;
+
 /// Most solutions a P3P problem has with all depths positive.
 pub const MAX_SOLUTIONS: usize = 4;
 
@@ -313,7 +317,12 @@ impl Problem {
             return None;
         }
         let unit = |v: DVec3| {
-            let l = v.length();
+            let l2 = v.length_squared();
+            // already unit (the usual P3P input): keep it as it is, saving a root and a division
+            if (l2 - 1.0).abs() <= UNIT_INPUT_REL {
+                return Some(v);
+            }
+            let l = l2.sqrt();
             if l.is_finite() && l > 0.0 {
                 let u = v * (1.0 / l);
                 if u.is_finite() { Some(u) } else { None }
@@ -650,6 +659,11 @@ fn onb(n: DVec3) -> (DVec3, DVec3) {
     )
 }
 
+/// [`binary_roots`] skips normalising its coefficients when their largest magnitude is within
+/// these bounds (squares and products then stay far from overflow and underflow).
+const BINARY_UNSCALED_MIN: f64 = 1e-100;
+const BINARY_UNSCALED_MAX: f64 = 1e100;
+
 /// Root directions `(α, β)` of `A α² + 2B αβ + C β² = 0`, as homogeneous pairs (no division).
 /// Returns the number found (0, 1 or 2). A discriminant within [`DOUBLE_ROOT_REL`] below zero
 /// gives one double root.
@@ -659,10 +673,17 @@ fn binary_roots(a: f64, b: f64, c: f64, out: &mut [(f64, f64); 2]) -> usize {
     if !(m > 0.0 && (m + a + b + c).is_finite()) {
         return 0;
     }
-    let inv = 1.0 / m;
-    let (a, b, c) = (a * inv, b * inv, c * inv);
+    // The roots are homogeneous, so the coefficients need no normalising unless their squares
+    // could leave the range of f64 (never for the solver's O(1) forms; the branch is for
+    // safety and predictable).
+    let (a, b, c, m2) = if (BINARY_UNSCALED_MIN..=BINARY_UNSCALED_MAX).contains(&m) {
+        (a, b, c, m * m)
+    } else {
+        let inv = 1.0 / m;
+        (a * inv, b * inv, c * inv, 1.0)
+    };
     let disc = b * b - a * c;
-    if !(disc >= -DOUBLE_ROOT_REL) {
+    if !(disc >= -DOUBLE_ROOT_REL * m2) {
         return 0;
     }
     let sq = fmax(disc, 0.0).sqrt();
@@ -905,7 +926,18 @@ pub fn solve_lambda_twist(a: DVec3, b: DVec3, c: DVec3, ab: f64, bc: f64, ca: f6
         n_planes = 1;
     } else {
         let n = nv.normalize();
-        let (e1, e2) = onb(n);
+        // An orthogonal basis of n^⊥ with |e1| = |e2| (so the restriction is the orthonormal
+        // one times |e1|², the same roots and relative discriminant), by cross products with
+        // the axis along n's smallest component: no division.
+        let axis = if n.x.abs() <= n.y.abs() && n.x.abs() <= n.z.abs() {
+            DVec3::X
+        } else if n.y.abs() <= n.z.abs() {
+            DVec3::Y
+        } else {
+            DVec3::Z
+        };
+        let e1 = n.cross(axis);
+        let e2 = n.cross(e1);
         let (s11, s12, s22) = d0.restrict(e1, e2);
         let mut dirs = [(0.0, 0.0); 2];
         let nd = binary_roots(s11, s12, s22, &mut dirs);
