@@ -28,11 +28,14 @@
 //!
 //! Where P3P has no solution (large triangles seen at a grazing angle, or close to the eye), the
 //! triangle is first subdivided (a smaller triangle is nearly affine and always has the two
-//! weak-perspective solutions). Where it still has none at the smallest size, the fallback is the
-//! surface triangle `A₁B₁C₁` scaled from `E` by `k = √(Σ|AB|² / Σ|A₁B₁|²)`: its corners stay on the
-//! rays (exact from `E`) and its size is the slide triangle's in the least-squares sense, but it is
-//! only similar to a triangle *in perspective*, not congruent. Such triangles are counted in
-//! [`BakeStats::p3p_fallbacks`] and printed.
+//! weak-perspective solutions), while its longest edge is above [`FALLBACK_EDGE_TEXELS`]. Where it
+//! still has none, the fallback starts from the surface triangle `A₁B₁C₁` scaled from `E` by
+//! `k = √(Σ|AB|² / Σ|A₁B₁|²)` (corners on the rays, the slide triangle's size in the least-squares
+//! sense) and takes Newton steps on the three equations while they lower the residual and keep the
+//! depths positive ([`FALLBACK_NEWTON_STEPS`]): where the solver missed a real solution nearby this
+//! reaches it, elsewhere the copy is only close to congruent. Its corners stay on the eye's rays
+//! either way (exact from `E`). Such triangles are counted in [`BakeStats::p3p_fallbacks`] and
+//! printed; they are far better than the thesis's `x = y = z = 1`.
 //!
 //! # Visibility
 //!
@@ -544,7 +547,7 @@ fn nearest_depths(units: &[DVec3; 3], sides: [f64; 3], start: [f64; 3]) -> [f64;
     l
 }
 
-/// Newton steps the fallback takes at most (see [`nearest_depths`]).
+/// Newton steps the fallback takes at most (module docs, "Choice, fallback").
 pub const FALLBACK_NEWTON_STEPS: usize = 12;
 
 /// Triangles without a P3P solution are split (a smaller triangle is closer to affine and has
