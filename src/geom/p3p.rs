@@ -437,10 +437,11 @@ impl Problem {
         let k11 = -kab;
         let k12 = (kbc - kca) * S3;
         let k22 = (kab - 2.0 * (kbc + kca)) * (1.0 / 3.0);
-        let is = pre.inv_sigma;
+        // B = [u0, σ u1, σ u2] (σ² times the congruence with [u0/σ, u1, u2]: the same pencil)
+        let (sg, s2) = (pre.sigma, pre.sigma2);
         Sym3 {
-            d: [k00 * is * is, r11 + k11, r22 + k22],
-            o: [k01 * is, r12 + k12, k02 * is],
+            d: [k00, s2 * (r11 + k11), s2 * (r22 + k22)],
+            o: [k01 * sg, s2 * (r12 + k12), k02 * sg],
         }
     }
 
@@ -633,17 +634,22 @@ impl Sym3 {
 /// entries are `O(1 − cos)`; scaling by `σ` makes every entry and every solution coordinate
 /// `O(1)`, so the pencil's degenerate member and its split keep full relative accuracy.
 /// (For wide fields of view `σ = O(1)` and this is just a rotation.)
+///
+/// In code `B = [u₀, σu₁, σu₂] = σ [u₀/σ, u₁, u₂]`: the same directions and a pencil scaled by
+/// `σ²`, with no division.
 struct Precond {
-    inv_sigma: f64,
+    sigma: f64,
+    sigma2: f64,
 }
 
 impl Precond {
     #[inline(always)]
     fn to_depths(&self, m: DVec3) -> [f64; 3] {
         const H: f64 = core::f64::consts::FRAC_1_SQRT_2;
-        let c0 = m.x * self.inv_sigma * (1.0 / 3f64.sqrt());
-        let u2 = m.z * (1.0 / 6f64.sqrt());
-        [c0 + H * m.y + u2, c0 - H * m.y + u2, c0 - 2.0 * u2]
+        let c0 = m.x * (1.0 / 3f64.sqrt());
+        let u1 = self.sigma * H * m.y;
+        let u2 = self.sigma * (1.0 / 6f64.sqrt()) * m.z;
+        [c0 + u1 + u2, c0 - u1 + u2, c0 - 2.0 * u2]
     }
 }
 
@@ -836,7 +842,8 @@ pub fn solve_lambda_twist(a: DVec3, b: DVec3, c: DVec3, ab: f64, bc: f64, ca: f6
         return out; // all three rays coincide: no finite solution
     }
     let pre = Precond {
-        inv_sigma: 1.0 / kmax.sqrt(),
+        sigma: kmax.sqrt(),
+        sigma2: kmax,
     };
     let d1 = pb.combo_pre(lam1, &pre);
     let d2 = pb.combo_pre(lam2, &pre);
@@ -880,12 +887,15 @@ pub fn solve_lambda_twist(a: DVec3, b: DVec3, c: DVec3, ab: f64, bc: f64, ca: f6
             best = Some((m, num, f2));
         }
     };
-    for &r in roots {
-        consider(if flip {
+    let member = |r: f64| {
+        if flip {
             d1.lin(r, &d2, 1.0)
         } else {
             d1.lin(1.0, &d2, r)
-        });
+        }
+    };
+    for &r in roots {
+        consider(member(r));
     }
     if roots.is_empty() {
         // The pencil is degenerate throughout (det vanishes identically): any member is.
