@@ -445,6 +445,12 @@ fn print_report(report: &BakeReport) {
                 String::new()
             },
         );
+        if item.node.starts_with("illusion:") {
+            eprintln!(
+                "{}: {} triangles fell back (no P3P solution)",
+                item.node, s.p3p_fallbacks
+            );
+        }
     }
     let t = &report.timings;
     eprintln!(

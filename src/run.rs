@@ -8,6 +8,7 @@ use std::time::{Duration, Instant};
 
 use glam::{DVec2, DVec3};
 
+use crate::bake::illusion::{IllusionInput, bake_illusion_clip};
 use crate::bake::projection::{ProjectionInput, bake_projection, bake_projection_clip};
 use crate::bake::reflection::{ReflectionInput, bake_reflection_clip};
 use crate::bake::{BakeStats, BakedMesh};
@@ -29,9 +30,6 @@ pub enum BakeError {
     /// The output path is not usable (bad extension): bad input.
     #[error("{path}: {message}")]
     Output { path: PathBuf, message: String },
-    /// The scene asks for a bake this version does not have yet.
-    #[error("{path}: {message}")]
-    Unsupported { path: PathBuf, message: String },
     /// Writing the file failed (disk, permissions): an internal failure, not the input's fault.
     #[error(transparent)]
     Export(#[from] ExportError),
@@ -432,6 +430,7 @@ fn clip_stats(frames: &[BakedMesh]) -> BakeStats {
         s.unconverged = s.unconverged.max(f.stats.unconverged);
         s.missed_rays += f.stats.missed_rays;
         s.error_fallbacks += f.stats.error_fallbacks;
+        s.p3p_fallbacks += f.stats.p3p_fallbacks;
     }
     s
 }
@@ -509,7 +508,9 @@ fn build_export(
     } else {
         0
     };
-    progress.start(scene.projections.len() + scene.reflections.len() + surfaces);
+    progress.start(
+        scene.projections.len() + scene.illusions.len() + scene.reflections.len() + surfaces,
+    );
     if scene.output.surfaces {
         for (i, def) in scene.surfaces.iter().enumerate() {
             let which: &[Pose] = if def.moves() { poses } else { &poses[..1] };
@@ -585,6 +586,52 @@ fn build_export(
             .map(|m| ExportMesh {
                 extras: Some(item_extras("reflection", &stats)),
                 ..projection_mesh(&node, m, def.slide, &stats)
+            })
+            .collect();
+        let encoding = encode_item(&mut export, &node, frames, &times);
+        progress.item_done();
+        items.push(ItemReport {
+            node,
+            stats,
+            tolerance: scene.output.tolerance,
+            encoding,
+            frames: which.len(),
+        });
+    }
+    // Illusions: the cloud of congruent slide triangles on the eye's rays (bake::illusion).
+    for def in &scene.illusions {
+        let p = &scene.projections[def.projection];
+        let node = format!(
+            "illusion:{}:{}",
+            scene.projectors[p.projector].name, scene.surfaces[p.surface].name
+        );
+        let slide = scene.projectors[p.projector].slide;
+        let moves = scene.surfaces[p.surface].moves()
+            || scene.projector_moves(p.projector)
+            || p.brightness.moves()
+            || poses.iter().any(|q| q.eye != pose.eye);
+        let which: &[Pose] = if moves { poses } else { &poses[..1] };
+        let inputs: Vec<IllusionInput> = which
+            .iter()
+            .map(|q| IllusionInput {
+                projection: projection_input(scene, q, def.projection, options),
+                view: q.eye,
+                solver: def.solver,
+            })
+            .collect();
+        progress.item(&node, which.len());
+        let computing = Instant::now();
+        let baked = bake_illusion_clip(&inputs);
+        compute += computing.elapsed();
+        let stats = clip_stats(&baked);
+        let frames: Vec<ExportMesh> = baked
+            .iter()
+            .map(|m| {
+                let mut mesh = projection_mesh(&node, m, slide, &stats);
+                let mut extras = item_extras("illusion", &stats);
+                extras["slidecast"]["p3p_fallbacks"] = stats.p3p_fallbacks.into();
+                mesh.extras = Some(extras);
+                mesh
             })
             .collect();
         let encoding = encode_item(&mut export, &node, frames, &times);
@@ -693,15 +740,8 @@ pub fn build_export_for(scene: &Scene, options: &BakeOptions) -> Result<ExportSc
     Ok(build_export(scene, &poses, options, &Silent, &mut Timings::default()).0)
 }
 
-/// Every frame's pose, after the checks a bake needs: the bakes the scene asks for exist, and
-/// every expression is finite at every frame.
+/// Every frame's pose, after checking that every expression is finite at every frame.
 fn checked_poses(scene: &Scene) -> Result<Vec<Pose>, BakeError> {
-    if !scene.illusions.is_empty() {
-        return Err(BakeError::Unsupported {
-            path: scene.path.clone(),
-            message: "[[illusion]] bakes are not in this version yet; bake the [[projection]] and [[reflection]] tables only".into(),
-        });
-    }
     scene.check_frames()?;
     Ok((0..scene.output.frames)
         .into_par_iter()

@@ -27,7 +27,7 @@ fn sample_scenes() -> Vec<PathBuf> {
 }
 
 /// Checks a baked file by reading it back: node names, attributes, texture, extras within
-/// tolerance. Returns the names of the baked (projection and reflection) nodes.
+/// tolerance. Returns the names of the baked (projection, illusion and reflection) nodes.
 fn check_readback(path: &Path, tolerance: f64) -> Vec<String> {
     let (doc, buffers, images) =
         gltf::import(path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
@@ -56,8 +56,8 @@ fn check_readback(path: &Path, tolerance: f64) -> Vec<String> {
     let mut projections = Vec::new();
     for node in doc.nodes() {
         let Some(name) = node.name() else { continue };
-        // baked items: projections and reflections
-        let Some(kind) = ["projection", "reflection"]
+        // baked items: projections, illusion clouds and reflections
+        let Some(kind) = ["projection", "illusion", "reflection"]
             .into_iter()
             .find(|k| name.starts_with(&format!("{k}:")))
         else {

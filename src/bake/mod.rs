@@ -8,10 +8,13 @@
 //!   reflection), clipped exactly against the picture and where the reflection is real.
 //! - [`refine`]: conforming longest-edge bisection shared by the bakes.
 //! - [`error`]: the texture error in texels that drives refinement and is reported.
+//! - [`illusion`]: the illusion cloud, congruent copies of the slide triangles on the eye's rays
+//!   (perspective-three-point per triangle), visible from the eye only.
 //! - [`clip`]: exact clipping of triangles against the slide rectangle and the slide plane.
 
 pub mod clip;
 pub mod error;
+pub mod illusion;
 pub mod projection;
 pub mod refine;
 pub mod reflection;
@@ -59,6 +62,9 @@ pub struct BakeStats {
     /// shadow rays were traced and no break searched between rays that surely hit
     /// ([`crate::surface::single_hit`]).
     pub single_hit_frames: usize,
+    /// Illusion triangles (summed over a clip's frames) placed by the fallback because P3P had
+    /// no solution (see [`illusion`]).
+    pub p3p_fallbacks: u64,
 }
 
 /// `g = brightness + |l . n| (1 - brightness)`, the thesis's shading, with `l` the unit
