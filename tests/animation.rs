@@ -225,4 +225,29 @@ fn a_moving_lamp_over_a_shadow_casting_hump_is_a_flipbook_shown_one_frame_at_a_t
     if let Some(v) = support::require_validator() {
         v.validate(&out).assert_clean("hump_anim.glb");
     }
+    if let Some(b) = support::require_blender() {
+        // Blender makes one object per flipbook node, each with an action whose constant
+        // (STEP) scale keys show it at its own frame only (Blender frame i = t * 24 = frame i).
+        let r = b.import_report(&out);
+        for f in 0..4 {
+            let name = format!("projection:lamp:hill/{f}");
+            let o = r.object(&name);
+            assert!(o.action_frames.is_some(), "{name}: no action in Blender");
+            let s = o.samples.as_ref().expect("sampled frames");
+            for g in 0..4i64 {
+                let k = s
+                    .frames
+                    .iter()
+                    .position(|x| *x == g)
+                    .expect("frame sampled");
+                let shown = s.scale_x[k] > 0.5;
+                assert_eq!(
+                    shown,
+                    g == f as i64,
+                    "{name} in Blender at frame {g}: scale {}",
+                    s.scale_x[k]
+                );
+            }
+        }
+    }
 }
