@@ -105,6 +105,10 @@ enum Command {
         /// Do not refine (shows what refinement buys; the error may exceed the tolerance).
         #[arg(long)]
         no_refine: bool,
+        /// Bake only the first N frames of the scene's clip (1: a still of frame 0), for a
+        /// quick look at an animation.
+        #[arg(long, value_name = "N", value_parser = clap::value_parser!(u32).range(1..))]
+        frames: Option<u32>,
         /// Print nothing but errors.
         #[arg(short, long)]
         quiet: bool,
@@ -520,15 +524,19 @@ fn main() -> ExitCode {
             scene,
             output,
             no_refine,
+            frames,
             quiet,
         } => {
-            let scene = match load(scene.as_deref()) {
+            let mut scene = match load(scene.as_deref()) {
                 Ok(s) => s,
                 Err(e) => {
                     eprintln!("error: {e}");
                     return ExitCode::from(2);
                 }
             };
+            if let Some(n) = frames {
+                scene.output.frames = scene.output.frames.min(n);
+            }
             let bar = Bar::new(!quiet);
             let result = bake_scene_watched(&scene, &BakeOptions { output, no_refine }, &bar);
             bar.finish();

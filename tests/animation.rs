@@ -251,3 +251,36 @@ fn a_moving_lamp_over_a_shadow_casting_hump_is_a_flipbook_shown_one_frame_at_a_t
         }
     }
 }
+
+#[test]
+fn frames_1_bakes_the_first_frame_of_the_demo_as_a_still() {
+    let dir = tempfile::tempdir().unwrap();
+    let still = dir.path().join("still.glb");
+    let run = |args: &[&str]| {
+        Command::new(env!("CARGO_BIN_EXE_slidecast"))
+            .args(args)
+            .current_dir(dir.path())
+            .output()
+            .unwrap()
+    };
+    let o = run(&["bake", "--frames", "1", "-o", still.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let (doc, _, _) = gltf::import(&still).unwrap();
+    assert_eq!(
+        doc.animations().count(),
+        0,
+        "a one-frame bake has no animation"
+    );
+    assert!(
+        doc.nodes()
+            .any(|n| n.name() == Some("projection:lamp:sheet")),
+        "the still is written under the item's own name"
+    );
+    // (the full 120-frame demo is baked by tests/e2e_scenes.rs)
+    let scene = slidecast::run::load(None).unwrap();
+    assert_eq!((scene.output.frames, scene.output.fps), (120, 24.0));
+    // --frames 0 is refused as bad input
+    let o = run(&["bake", "--frames", "0"]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("--frames"));
+}

@@ -144,6 +144,16 @@ fn the_built_in_demo_bakes_to_out_demo_glb() {
         stderr.contains("projection:lamp:sheet") && stderr.contains("texture error max"),
         "{stderr}"
     );
+    // the thesis's animated scene: one triangulation for all frames, written as morph targets
+    assert!(
+        stderr.contains("projection:lamp:sheet over 120 frames as morph targets"),
+        "{stderr}"
+    );
+    // no progress bar drawing when stderr is not a terminal
+    assert!(
+        !stderr.contains('\r') && !stderr.contains('\u{1b}'),
+        "{stderr:?}"
+    );
     let file = dir.path().join("out").join("demo.glb");
     let projections = check_readback(&file, 0.5);
     external_checks(&file, &projections);

@@ -274,11 +274,8 @@ fn refine_loop<W: Working>(
     debug_assert_eq!(probes.len(), work.frames());
     let order = probe_order(probes.len());
     let mut cache: HashMap<[u32; 3], Probed> = HashMap::default();
-    let dbg = std::env::var_os("SC_PHASES").is_some();
     loop {
-        let t0 = std::time::Instant::now();
         work.prepare(&tris, stats);
-        let t1 = std::time::Instant::now();
         let w: &W = work;
         let len = |a: u32, b: u32| w.length(a, b);
         let longest = |t: &[u32; 3]| edges(*t).iter().map(|e| len(e.0, e.1)).fold(0.0, f64::max);
@@ -301,16 +298,6 @@ fn refine_loop<W: Working>(
             .collect();
         cache.extend(made);
         settings.progress.round(stats.rounds, tris.len());
-        if dbg {
-            eprintln!(
-                "round {}: {} tris, {} probed, prepare {:?} probe {:?}",
-                stats.rounds,
-                tris.len(),
-                todo.len(),
-                t1 - t0,
-                t1.elapsed()
-            );
-        }
 
         let over: Vec<bool> = tris
             .iter()
@@ -335,11 +322,7 @@ fn refine_loop<W: Working>(
         stats.rounds += 1;
         let mut split_edges: Vec<EdgeKey> = closure(&tris, &marked, &len).into_iter().collect();
         split_edges.sort_unstable();
-        let t2 = std::time::Instant::now();
         let ids = work.add_midpoints(&split_edges, stats);
-        if dbg {
-            eprintln!("  midpoints {} {:?}", split_edges.len(), t2.elapsed());
-        }
         let midpoints: HashMap<EdgeKey, u32> = split_edges.into_iter().zip(ids).collect();
         let len = |a: u32, b: u32| work.length(a, b);
         let (next, _) = split(&tris, &midpoints, &len);
