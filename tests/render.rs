@@ -172,3 +172,31 @@ fn animated_frame_is_drawn_from_its_own_morph_target() {
         first.p99
     );
 }
+
+#[test]
+fn reflections_render_like_their_exact_reference() {
+    for scene in ["scenes/mirror_ball.toml", "scenes/mirror_torus.toml"] {
+        let path = Path::new(env!("CARGO_MANIFEST_DIR")).join(scene);
+        let scene = load(Some(&path)).unwrap();
+        let tol = scene.output.tolerance;
+        let d = diff_of(&scene, false);
+        assert!(
+            d.compared > 500,
+            "{scene:?}: only {} pixels compared",
+            d.compared
+        );
+        assert!(
+            d.p99 <= tol,
+            "{}: reflection p99 {} texels above the tolerance {tol}",
+            path.display(),
+            d.p99
+        );
+        assert!(
+            d.mismatched * 50 < d.compared,
+            "{}: {} of {} pixels see different things",
+            path.display(),
+            d.mismatched,
+            d.compared
+        );
+    }
+}

@@ -164,3 +164,60 @@ fn a_proven_lamp_ray_crosses_the_graph_exactly_once() {
     }
     assert!(sure > 600, "only {sure} rays surely hit");
 }
+
+fn bake_file(text: &str) -> (slidecast::run::BakeReport, gltf::Document) {
+    let dir = tempfile::tempdir().unwrap();
+    let scene = parse_scene(text, Path::new("t.toml"), Path::new(".")).unwrap();
+    let out = dir.path().join("t.glb");
+    let options = BakeOptions {
+        output: Some(out.clone()),
+        ..BakeOptions::default()
+    };
+    let report = slidecast::run::bake_scene(&scene, &options).unwrap();
+    let (doc, _, _) = gltf::import(&out).unwrap();
+    (report, doc)
+}
+
+#[test]
+fn a_part_that_does_not_move_is_baked_once_in_a_moving_scene() {
+    // Only the eye moves: the sheet and its projection are baked and written once, the camera
+    // is animated.
+    let text = scene(WAVES, STEEP, "slide", true)
+        .replace(WAVES, &WAVES.replace("*t", "*0"))
+        .replace(
+            "position = [14, -18, 11]",
+            "position = [\"14 + t\", -18, 11]",
+        )
+        .replacen("[eye]", "[output]\nframes = 6\nfps = 24\n[eye]", 1);
+    let (report, doc) = bake_file(&text);
+    let item = &report.items[0];
+    assert_eq!(item.frames, 1, "the static projection was baked per frame");
+    assert_eq!(item.encoding, slidecast::run::Encoding::Still);
+    let names: Vec<&str> = doc.nodes().filter_map(|n| n.name()).collect();
+    assert!(
+        names.contains(&"projection:lamp:s") && names.contains(&"surface:s"),
+        "{names:?}"
+    );
+    let anim = doc.animations().next().expect("the eye's animation");
+    let animated: Vec<&str> = anim
+        .channels()
+        .filter_map(|c| c.target().node().name())
+        .collect();
+    assert!(animated.iter().all(|n| *n == "eye"), "{animated:?}");
+}
+
+#[test]
+fn surfaces_false_writes_no_surface_meshes() {
+    let text = scene(WAVES, STEEP, "slide", true).replacen(
+        "[eye]",
+        "[output]\nsurfaces = false\n[eye]",
+        1,
+    );
+    let (_, doc) = bake_file(&text);
+    let names: Vec<&str> = doc.nodes().filter_map(|n| n.name()).collect();
+    assert!(
+        names.iter().all(|n| !n.starts_with("surface:")),
+        "{names:?}"
+    );
+    assert_eq!(doc.meshes().count(), 1, "only the projection's mesh");
+}

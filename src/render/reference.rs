@@ -6,9 +6,10 @@
 //! lit when it lies beyond the slide plane, its central projection from `L` falls inside the
 //! slide (`0 <= u, v <= 1`), and (with shadows) the lamp's ray `L -> Q` meets the surface nowhere
 //! between the slide and `Q`; then it shows `uv(Q)` (the bake's exact map) with the shading
-//! `g = brightness + |l . n| (1 - brightness)`. A reflection's map (the mirror, the eye's ray
-//! reflected into the picture plane) and an illusion's (the projection it imitates, as seen
-//! from the eye) fit the same trait; [`maps`] is where each kind registers.
+//! `g = brightness + |l . n| (1 - brightness)`. A reflection's map ([`ReflectionMap`]) is the
+//! mirror with the eye's ray reflected about the true normal into the picture plane, shaded by
+//! the reflectance. An illusion's triangles lie on no surface, so it has no map yet (its
+//! pixels are not compared); [`maps`] is where each kind registers.
 //!
 //! Rays are cast by the most exact method each surface supports (`exact` for degree <= 4 and
 //! meshes, else `robust`), whatever method the bake used.
@@ -102,6 +103,50 @@ impl ReferenceMap for ProjectionMap<'_> {
     }
 }
 
+/// A reflection's exact picture: at the eye ray's hit `Q` on the mirror with its true normal,
+/// the eye mirrored in the tangent plane, the reflected ray on to the picture plane
+/// ([`crate::bake::reflection::reflect`], with the bake's tests of where that is real).
+pub struct ReflectionMap<'a> {
+    pub item: Item,
+    pub surface: usize,
+    pub posed: &'a PosedSurface,
+    pub eye: DVec3,
+    pub picture: SlideFrame,
+    pub reflectance: f64,
+}
+
+impl ReflectionMap<'_> {
+    fn uv_at(&self, point: DVec3, normal: DVec3) -> Option<DVec2> {
+        let r = crate::bake::reflection::reflect(self.eye, &self.picture, point, normal);
+        r.uv.filter(|uv| (0.0..=1.0).contains(&uv.x) && (0.0..=1.0).contains(&uv.y))
+    }
+}
+
+impl ReferenceMap for ReflectionMap<'_> {
+    fn item(&self) -> &Item {
+        &self.item
+    }
+    fn surface(&self) -> usize {
+        self.surface
+    }
+    fn sample(&self, _ray: &Ray, hit: &SurfacePoint) -> Option<(DVec2, f64)> {
+        Some((self.uv_at(hit.point, hit.normal)?, self.reflectance))
+    }
+    fn exact_uv(&self, point: DVec3) -> Option<DVec2> {
+        // the true normal where the kind can find the surface point from a nearby one
+        let near = SurfacePoint {
+            point,
+            normal: DVec3::Z,
+            param: crate::surface::SurfaceParam::Flat,
+        };
+        let on = self.posed.blend(&[(&near, 1.0)]);
+        if on.param == crate::surface::SurfaceParam::Flat {
+            return None;
+        }
+        self.uv_at(on.point, on.normal)
+    }
+}
+
 /// The reference maps of every baked item of a scene at a pose, in the scene's order.
 pub fn maps<'a>(scene: &'a Scene, pose: &'a Pose) -> Vec<Box<dyn ReferenceMap + 'a>> {
     let mut out: Vec<Box<dyn ReferenceMap + 'a>> = Vec::new();
@@ -120,7 +165,23 @@ pub fn maps<'a>(scene: &'a Scene, pose: &'a Pose) -> Vec<Box<dyn ReferenceMap + 
             brightness: p.brightness.expr.eval(&[pose.t]),
         }));
     }
-    // Illusion and reflection maps register here as their bakes land.
+    for (i, r) in scene.reflections.iter().enumerate() {
+        let Some(Some(picture)) = pose.pictures.get(r.slide).copied() else {
+            continue; // the scene check makes every reflection's slide a picture
+        };
+        out.push(Box::new(ReflectionMap {
+            item: Item {
+                name: crate::run::reflection_node(scene, i),
+                image: Some(r.slide),
+            },
+            surface: r.mirror,
+            posed: &pose.surfaces[r.mirror],
+            eye: pose.eye.position,
+            picture,
+            reflectance: r.reflectance.expr.eval(&[pose.t]).clamp(0.0, 1.0),
+        }));
+    }
+    // An illusion's triangles lie off every surface: its reference needs its own map kind.
     out
 }
 
