@@ -221,3 +221,49 @@ fn surfaces_false_writes_no_surface_meshes() {
     );
     assert_eq!(doc.meshes().count(), 1, "only the projection's mesh");
 }
+
+#[test]
+fn rays_that_miss_a_surface_s_box_are_not_marched() {
+    use std::sync::atomic::Ordering::Relaxed;
+    let text = scene(WAVES, STEEP, "slide", true);
+    let scene = parse_scene(&text, Path::new("t.toml"), Path::new(".")).unwrap();
+    let pose = scene.pose(0).unwrap();
+    let s = &pose.surfaces[0];
+    let b = s.bounds();
+    let (cast0, out0) = (
+        s.rays.cast.load(Relaxed),
+        s.rays.outside_bounds.load(Relaxed),
+    );
+    // 100 rays passing above the sheet's box, 100 pointing away from it, 100 straight down into it
+    let above = DVec3::new(0.0, 0.0, b.max.z + 1.0);
+    for k in 0..100 {
+        let a = k as f64 * 0.0628;
+        let across = Ray::new(
+            above + DVec3::new(-20.0, 0.0, 0.0),
+            DVec3::new(1.0, a.sin(), 0.0),
+        );
+        assert!(
+            s.cast_ray(&across, (0.0, f64::INFINITY), IntersectMethod::Robust)
+                .is_none()
+        );
+        let away = Ray::new(above, DVec3::new(a.cos(), a.sin(), 1.0));
+        assert!(
+            s.cast_ray(&away, (0.0, f64::INFINITY), IntersectMethod::Robust)
+                .is_none()
+        );
+        let down = Ray::new(
+            above + DVec3::new(a.cos(), a.sin(), 0.0),
+            DVec3::new(0.0, 0.0, -1.0),
+        );
+        assert!(
+            s.cast_ray(&down, (0.0, f64::INFINITY), IntersectMethod::Robust)
+                .is_some()
+        );
+    }
+    assert_eq!(s.rays.cast.load(Relaxed) - cast0, 300);
+    assert_eq!(
+        s.rays.outside_bounds.load(Relaxed) - out0,
+        200,
+        "rays outside the box were marched"
+    );
+}

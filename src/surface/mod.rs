@@ -28,6 +28,7 @@ pub use parametric::Parametric;
 
 use glam::{DVec2, DVec3};
 pub use single_hit::{PosedSingleHit, SingleHit};
+use std::sync::atomic::{AtomicU64, Ordering};
 
 use crate::geom::{Aabb, Ray, Similarity, solve3};
 
@@ -123,7 +124,25 @@ pub struct PosedSurface {
     pub name: String,
     pub local: Box<dyn LocalSurface>,
     pub transform: Similarity,
+    /// The world box around the surface, computed once.
+    world_bounds: Aabb,
+    /// What [`Self::cast_ray`] did, counted from any thread.
+    pub rays: RayCounts,
 }
+
+/// Counts of a posed surface's ray casts, to show what was skipped.
+#[derive(Debug, Default)]
+pub struct RayCounts {
+    /// Rays asked for.
+    pub cast: AtomicU64,
+    /// Rays that missed the surface's bounding box over their range and were answered without
+    /// being marched or solved.
+    pub outside_bounds: AtomicU64,
+}
+
+/// The bounding-box test of [`PosedSurface::cast_ray`] widens the box by this fraction of the
+/// surface's size, so that rounding never turns a grazing hit into a skipped ray.
+pub const BOUNDS_MARGIN_RELATIVE: f64 = 1e-9;
 
 /// Newton pinning stops when the residual is below this fraction of the surface's size.
 pub const PIN_RELATIVE_TOLERANCE: f64 = 1e-13;
@@ -136,15 +155,18 @@ impl PosedSurface {
         local: Box<dyn LocalSurface>,
         transform: Similarity,
     ) -> PosedSurface {
+        let world_bounds = transform.bounds(local.local_bounds());
         PosedSurface {
             name: name.into(),
             local,
             transform,
+            world_bounds,
+            rays: RayCounts::default(),
         }
     }
 
     pub fn bounds(&self) -> Aabb {
-        self.transform.bounds(self.local.local_bounds())
+        self.world_bounds
     }
 
     /// A length that stands for the surface's size (its bounding box diagonal), for scale-aware
@@ -168,6 +190,18 @@ impl PosedSurface {
         range: (f64, f64),
         method: IntersectMethod,
     ) -> Option<RayHit> {
+        self.rays.cast.fetch_add(1, Ordering::Relaxed);
+        // A ray that misses the (slightly widened) box cannot hit: no walk, no root finding.
+        let margin = BOUNDS_MARGIN_RELATIVE * self.scale();
+        if self
+            .world_bounds
+            .expanded(margin)
+            .ray_interval(ray, range)
+            .is_none()
+        {
+            self.rays.outside_bounds.fetch_add(1, Ordering::Relaxed);
+            return None;
+        }
         let local = self.transform.inverse_ray(ray);
         let hit = self.local.cast_local_ray(&local, range, method)?;
         Some(RayHit {
