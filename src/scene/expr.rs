@@ -1619,12 +1619,12 @@ fn node_bounds(n: &Node, boxes: &[Interval]) -> Interval {
     match n {
         Const(x) => Interval::point(*x),
         Var(i) => boxes.get(*i).copied().unwrap_or(Interval::ENTIRE),
-        Neg(a) => node_bounds(a, boxes).neg(),
-        Add(a, b) => node_bounds(a, boxes).add(node_bounds(b, boxes)),
-        Sub(a, b) => node_bounds(a, boxes).sub(node_bounds(b, boxes)),
+        Neg(a) => -node_bounds(a, boxes),
+        Add(a, b) => node_bounds(a, boxes) + node_bounds(b, boxes),
+        Sub(a, b) => node_bounds(a, boxes) - node_bounds(b, boxes),
         Mul(a, b) if a == b => node_bounds(a, boxes).powi(2),
-        Mul(a, b) => node_bounds(a, boxes).mul(node_bounds(b, boxes)),
-        Div(a, b) => node_bounds(a, boxes).div(node_bounds(b, boxes)),
+        Mul(a, b) => node_bounds(a, boxes) * node_bounds(b, boxes),
+        Div(a, b) => node_bounds(a, boxes) / node_bounds(b, boxes),
         Pow(a, b) => node_bounds(a, boxes).pow(node_bounds(b, boxes)),
         PowI(a, k) => node_bounds(a, boxes).powi(*k),
         F1(f, a) => {

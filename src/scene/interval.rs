@@ -76,41 +76,13 @@ impl Interval {
         Interval::widened(lo, hi)
     }
 
-    pub fn add(self, o: Interval) -> Interval {
-        Interval::widened(self.lo + o.lo, self.hi + o.hi)
-    }
-
-    pub fn sub(self, o: Interval) -> Interval {
-        Interval::widened(self.lo - o.hi, self.hi - o.lo)
-    }
-
-    pub fn neg(self) -> Interval {
-        Interval::new(-self.hi, -self.lo)
-    }
-
-    pub fn mul(self, o: Interval) -> Interval {
-        Interval::hull([
-            self.lo * o.lo,
-            self.lo * o.hi,
-            self.hi * o.lo,
-            self.hi * o.hi,
-        ])
-    }
-
-    pub fn div(self, o: Interval) -> Interval {
-        if o.lo <= 0.0 && o.hi >= 0.0 {
-            return Interval::ENTIRE;
-        }
-        self.mul(Interval::widened(1.0 / o.hi, 1.0 / o.lo))
-    }
-
     /// `x^n` for an integer `n`.
     pub fn powi(self, n: i32) -> Interval {
         if n == 0 {
             return Interval::point(1.0);
         }
         if n < 0 {
-            return Interval::point(1.0).div(self.powi(-n));
+            return Interval::point(1.0) / self.powi(-n);
         }
         let (a, b) = (self.lo.powi(n), self.hi.powi(n));
         if n % 2 == 1 {
@@ -127,7 +99,7 @@ impl Interval {
     /// `x^y` for real `y`: defined (as the expressions evaluate it) for `x > 0` everywhere.
     pub fn pow(self, y: Interval) -> Interval {
         if self.lo > 0.0 {
-            y.mul(self.ln()).exp()
+            (y * self.ln()).exp()
         } else {
             Interval::ENTIRE
         }
@@ -169,7 +141,7 @@ impl Interval {
         if self.lo >= 0.0 {
             self
         } else if self.hi <= 0.0 {
-            self.neg()
+            -self
         } else {
             Interval::new(0.0, (-self.lo).max(self.hi))
         }
@@ -208,7 +180,7 @@ impl Interval {
     }
 
     pub fn cos(self) -> Interval {
-        self.add(Interval::point(FRAC_PI_2)).sin()
+        (self + Interval::point(FRAC_PI_2)).sin()
     }
 
     pub fn tan(self) -> Interval {
@@ -275,7 +247,7 @@ impl Interval {
     /// `atan2(self, x)`: through `atan(y / x)` on the right half-plane, else all of `[-pi, pi]`.
     pub fn atan2(self, x: Interval) -> Interval {
         if x.lo > 0.0 {
-            self.div(x).atan()
+            (self / x).atan()
         } else {
             Interval::widened(-PI, PI)
         }
@@ -287,6 +259,49 @@ impl Interval {
 
     pub fn max(self, o: Interval) -> Interval {
         Interval::new(self.lo.max(o.lo), self.hi.max(o.hi))
+    }
+}
+
+impl std::ops::Add for Interval {
+    type Output = Interval;
+    fn add(self, o: Interval) -> Interval {
+        Interval::widened(self.lo + o.lo, self.hi + o.hi)
+    }
+}
+
+impl std::ops::Sub for Interval {
+    type Output = Interval;
+    fn sub(self, o: Interval) -> Interval {
+        Interval::widened(self.lo - o.hi, self.hi - o.lo)
+    }
+}
+
+impl std::ops::Mul for Interval {
+    type Output = Interval;
+    fn mul(self, o: Interval) -> Interval {
+        Interval::hull([
+            self.lo * o.lo,
+            self.lo * o.hi,
+            self.hi * o.lo,
+            self.hi * o.hi,
+        ])
+    }
+}
+
+impl std::ops::Div for Interval {
+    type Output = Interval;
+    fn div(self, o: Interval) -> Interval {
+        if o.lo <= 0.0 && o.hi >= 0.0 {
+            return Interval::ENTIRE;
+        }
+        self * Interval::widened(1.0 / o.hi, 1.0 / o.lo)
+    }
+}
+
+impl std::ops::Neg for Interval {
+    type Output = Interval;
+    fn neg(self) -> Interval {
+        Interval::new(-self.hi, -self.lo)
     }
 }
 
@@ -369,7 +384,7 @@ mod tests {
         assert_eq!(Interval::new(1.0, 2.0).tan(), Interval::ENTIRE);
         assert_eq!(Interval::new(-1.0, 1.0).ln(), Interval::ENTIRE);
         assert_eq!(
-            Interval::new(1.0, 2.0).div(Interval::new(-1.0, 1.0)),
+            Interval::new(1.0, 2.0) / Interval::new(-1.0, 1.0),
             Interval::ENTIRE
         );
         let sq = Interval::new(-2.0, 3.0).powi(2);

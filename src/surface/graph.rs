@@ -223,8 +223,8 @@ fn poly4_bounds(c: &[f64; 4], s: Interval) -> (Interval, Interval) {
     let mut d = Interval::point(0.0);
     for (i, &ci) in c.iter().enumerate() {
         let n = (4 - i) as i32;
-        v = v.add(k(ci).mul(s.powi(n)));
-        d = d.add(k(ci * n as f64).mul(s.powi(n - 1)));
+        v = v + k(ci) * s.powi(n);
+        d = d + k(ci * n as f64) * s.powi(n - 1);
     }
     (v, d)
 }
@@ -376,7 +376,7 @@ impl LocalSurface for QuarticGraph {
         prove_graph(lamp, window, self.x, self.y, |x, y| {
             let (hx, dx) = poly4_bounds(&self.cx, x);
             let (hy, dy) = poly4_bounds(&self.cy, y);
-            [hx.add(hy).add(Interval::point(self.d)), dx, dy]
+            [hx + hy + Interval::point(self.d), dx, dy]
         })
     }
 }

@@ -166,8 +166,8 @@ pub fn prove_graph(
             let size = (x[1] - x[0]).hypot(y[1] - y[0]) + f.width().min(1e300);
             margin = PROOF_MARGIN_RELATIVE * size;
         }
-        let above = lz.sub(f);
-        let phi = above.add(fx.mul(cx.sub(lx))).add(fy.mul(cy.sub(ly)));
+        let above = lz - f;
+        let phi = above + fx * (cx - lx) + fy * (cy - ly);
         if above.lo > margin && phi.lo > margin {
             floor = floor.min(f.lo);
             ceiling = ceiling.max(f.hi);
@@ -202,7 +202,7 @@ mod tests {
     fn plane_tilted(slope: f64) -> impl Fn(Interval, Interval) -> [Interval; 3] {
         move |x: Interval, _y: Interval| {
             [
-                Interval::point(slope).mul(x),
+                Interval::point(slope) * x,
                 Interval::point(slope),
                 Interval::point(0.0),
             ]
