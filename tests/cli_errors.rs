@@ -306,3 +306,25 @@ fn unknown_flags_are_bad_input() {
         .unwrap();
     assert_eq!(out.status.code(), Some(2));
 }
+
+#[test]
+fn zero_frames_and_non_positive_fps_are_named_with_their_line() {
+    let head = "[output]\nfile = \"out.glb\"";
+    assert_bad(
+        &with(head, &format!("{head}\nframes = 0")),
+        3,
+        &["output.frames", "is 0", "whole number from 1"],
+    );
+    assert_bad(
+        &with(head, &format!("{head}\nframes = 2.5")),
+        3,
+        &["output.frames", "whole number"],
+    );
+    for fps in ["0", "-24"] {
+        assert_bad(
+            &with(head, &format!("{head}\nframes = 10\nfps = {fps}")),
+            4,
+            &["output.fps", "expected a positive number"],
+        );
+    }
+}
