@@ -1,5 +1,6 @@
 # Renders a baked glTF from its `eye` camera with Cycles (CPU), for the README picture:
-#   blender -b --factory-startup --python docs/render_demo.py -- out/demo.glb docs/demo.png
+#   blender -b --factory-startup --python docs/render_demo.py -- out/demo.glb docs/demo.png [FRAME]
+# FRAME (default: the frame Blender shows after the import) picks the frame of an animation.
 import bpy, sys, numpy
 if not hasattr(numpy, "bool") or numpy.bool is not bool:
     numpy.bool = bool
@@ -10,6 +11,8 @@ bpy.ops.import_scene.gltf(filepath=src)
 sc = bpy.context.scene
 cam = [o for o in bpy.data.objects if o.type == 'CAMERA'][0]
 sc.camera = cam
+if len(argv) > 2:
+    sc.frame_set(int(argv[2]))
 sc.render.engine = 'CYCLES'
 sc.cycles.samples = 16
 sc.cycles.device = 'CPU'
