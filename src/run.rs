@@ -396,8 +396,14 @@ fn surface_mesh(scene: &Scene, pose: &Pose, i: usize, scene_size: f64) -> Export
     }
 }
 
-/// The textured mesh of a baked projection.
-fn projection_mesh(node: &str, mesh: &BakedMesh, slide: usize, stats: &BakeStats) -> ExportMesh {
+/// The textured mesh of one frame of a baked item (`kind`: projection, illusion, reflection).
+fn baked_mesh(
+    kind: &str,
+    node: &str,
+    mesh: &BakedMesh,
+    slide: usize,
+    stats: &BakeStats,
+) -> ExportMesh {
     ExportMesh {
         name: node.to_string(),
         positions: mesh.vertices.iter().map(|v| v.at.point).collect(),
@@ -406,10 +412,47 @@ fn projection_mesh(node: &str, mesh: &BakedMesh, slide: usize, stats: &BakeStats
         colors: Some(mesh.shade.clone()),
         triangles: mesh.triangles.clone(),
         material: ExportMaterial::Textured { image: slide },
-        extras: Some(item_extras("projection", stats)),
+        extras: Some(item_extras(kind, stats)),
         morph_frames: Vec::new(),
         visibility: None,
     }
+}
+
+/// Where a baked item's frames go: the document (cheapest encoding) and the report.
+struct ItemSink<'a> {
+    export: &'a mut ExportScene,
+    items: &'a mut Vec<ItemReport>,
+    times: &'a [f64],
+    tolerance: f64,
+    progress: &'a dyn Progress,
+}
+
+impl ItemSink<'_> {
+    /// Writes the frames of baked item `node` (showing slide `slide`) and reports it.
+    fn add(&mut self, kind: &str, node: String, slide: usize, baked: &[BakedMesh]) {
+        let stats = clip_stats(baked);
+        let frames: Vec<ExportMesh> = baked
+            .iter()
+            .map(|m| baked_mesh(kind, &node, m, slide, &stats))
+            .collect();
+        let encoding = encode_item(self.export, &node, frames, self.times);
+        self.progress.item_done();
+        self.items.push(ItemReport {
+            node,
+            stats,
+            tolerance: self.tolerance,
+            encoding,
+            frames: baked.len(),
+        });
+    }
+}
+
+/// Runs `bake`, adding its wall time to `compute`.
+fn timed<T>(compute: &mut Duration, bake: impl FnOnce() -> T) -> T {
+    let started = Instant::now();
+    let out = bake();
+    *compute += started.elapsed();
+    out
 }
 
 /// Stats over a clip: the worst frame's error, the sums of the counts. The slide method's frames
@@ -530,10 +573,16 @@ fn build_export(
             progress.item_done();
         }
     }
+    let mut sink = ItemSink {
+        export: &mut export,
+        items: &mut items,
+        times: &times,
+        tolerance: scene.output.tolerance,
+        progress,
+    };
     for i in 0..scene.projections.len() {
         let def = &scene.projections[i];
         let node = projection_node(scene, i);
-        let slide = scene.projectors[def.projector].slide;
         let moves = scene.surfaces[def.surface].moves()
             || scene.projector_moves(def.projector)
             || def.brightness.moves();
@@ -543,26 +592,11 @@ fn build_export(
             .iter()
             .map(|p| projection_input_watched(scene, p, i, options, progress))
             .collect();
-        let computing = Instant::now();
-        let baked = bake_projection_clip(&inputs);
-        compute += computing.elapsed();
-        let stats = clip_stats(&baked);
-        let frames: Vec<ExportMesh> = baked
-            .iter()
-            .map(|m| projection_mesh(&node, m, slide, &stats))
-            .collect();
-        let encoding = encode_item(&mut export, &node, frames, &times);
-        progress.item_done();
-        items.push(ItemReport {
-            node,
-            stats,
-            tolerance: scene.output.tolerance,
-            encoding,
-            frames: which.len(),
-        });
+        let baked = timed(&mut compute, || bake_projection_clip(&inputs));
+        let slide = scene.projectors[def.projector].slide;
+        sink.add("projection", node, slide, &baked);
     }
     for i in 0..scene.reflections.len() {
-        let def = &scene.reflections[i];
         let node = reflection_node(scene, i);
         let which: &[Pose] = if reflection_moves(scene, i) {
             poses
@@ -577,26 +611,8 @@ fn build_export(
             continue; // the scene check makes every reflection's slide a picture
         }
         progress.item(&node, which.len());
-        let computing = Instant::now();
-        let baked = bake_reflection_clip(&inputs);
-        compute += computing.elapsed();
-        let stats = clip_stats(&baked);
-        let frames: Vec<ExportMesh> = baked
-            .iter()
-            .map(|m| ExportMesh {
-                extras: Some(item_extras("reflection", &stats)),
-                ..projection_mesh(&node, m, def.slide, &stats)
-            })
-            .collect();
-        let encoding = encode_item(&mut export, &node, frames, &times);
-        progress.item_done();
-        items.push(ItemReport {
-            node,
-            stats,
-            tolerance: scene.output.tolerance,
-            encoding,
-            frames: which.len(),
-        });
+        let baked = timed(&mut compute, || bake_reflection_clip(&inputs));
+        sink.add("reflection", node, scene.reflections[i].slide, &baked);
     }
     // Illusions: the cloud of congruent slide triangles on the eye's rays (bake::illusion).
     for def in &scene.illusions {
@@ -605,7 +621,6 @@ fn build_export(
             "illusion:{}:{}",
             scene.projectors[p.projector].name, scene.surfaces[p.surface].name
         );
-        let slide = scene.projectors[p.projector].slide;
         let moves = scene.surfaces[p.surface].moves()
             || scene.projector_moves(p.projector)
             || p.brightness.moves()
@@ -620,29 +635,13 @@ fn build_export(
             })
             .collect();
         progress.item(&node, which.len());
-        let computing = Instant::now();
-        let baked = bake_illusion_clip(&inputs);
-        compute += computing.elapsed();
-        let stats = clip_stats(&baked);
-        let frames: Vec<ExportMesh> = baked
-            .iter()
-            .map(|m| {
-                let mut mesh = projection_mesh(&node, m, slide, &stats);
-                let mut extras = item_extras("illusion", &stats);
-                extras["slidecast"]["p3p_fallbacks"] = stats.p3p_fallbacks.into();
-                mesh.extras = Some(extras);
-                mesh
-            })
-            .collect();
-        let encoding = encode_item(&mut export, &node, frames, &times);
-        progress.item_done();
-        items.push(ItemReport {
+        let baked = timed(&mut compute, || bake_illusion_clip(&inputs));
+        sink.add(
+            "illusion",
             node,
-            stats,
-            tolerance: scene.output.tolerance,
-            encoding,
-            frames: which.len(),
-        });
+            scene.projectors[p.projector].slide,
+            &baked,
+        );
     }
     export.generator_extras =
         Some(serde_json::json!({"slidecast": {"scene": scene.path.display().to_string()}}));
@@ -706,7 +705,7 @@ pub fn reflection_moves(scene: &Scene, index: usize) -> bool {
 /// The node extras scene-format.md promises: kind, triangles, measured error, and what else the
 /// bake counted.
 pub fn item_extras(kind: &str, s: &BakeStats) -> serde_json::Value {
-    serde_json::json!({"slidecast": {
+    let mut extras = serde_json::json!({"slidecast": {
         "kind": kind,
         "method": s.method,
         "triangles": s.triangles,
@@ -718,7 +717,11 @@ pub fn item_extras(kind: &str, s: &BakeStats) -> serde_json::Value {
         "error_fallbacks": s.error_fallbacks,
         "border_edges": s.border_edges,
         "single_hit_frames": s.single_hit_frames,
-    }})
+    }});
+    if kind == "illusion" {
+        extras["slidecast"]["p3p_fallbacks"] = s.p3p_fallbacks.into();
+    }
+    extras
 }
 
 /// Loads a scene file, or the built-in demo when `path` is `None`.
