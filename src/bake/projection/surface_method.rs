@@ -51,24 +51,7 @@ struct PolyVertex {
     lit: bool,
 }
 
-/// Clip and border points land on the slide's edges up to rounding in the pinning; UVs within
-/// this of an edge are put exactly on it (and all into the rectangle), far below the 1e-9 of
-/// the slide's size the UVs are exact to.
-pub const UV_SNAP: f64 = 1e-10;
-
-fn snap_to_slide(uv: DVec2) -> DVec2 {
-    let snap = |c: f64| {
-        let c = c.clamp(0.0, 1.0);
-        if c < UV_SNAP {
-            0.0
-        } else if c > 1.0 - UV_SNAP {
-            1.0
-        } else {
-            c
-        }
-    };
-    DVec2::new(snap(uv.x), snap(uv.y))
-}
+use crate::bake::clip::snap_to_rectangle as snap_to_slide;
 
 struct SurfaceWork<'a, 'b> {
     input: &'a ProjectionInput<'b>,

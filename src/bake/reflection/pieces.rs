@@ -38,9 +38,7 @@ pub const ROOT_VALUE_TOLERANCE: f64 = 1e-12;
 pub const ROOT_MAX_STEPS: usize = 100;
 /// Newton steps at most when placing a picture corner on the mirror.
 pub const CORNER_NEWTON_STEPS: usize = 16;
-/// UVs within this of a picture edge are put exactly on it (and all into the rectangle), far
-/// below the 1e-9 of the picture's size the UVs are exact to.
-pub const UV_SNAP: f64 = 1e-10;
+pub use crate::bake::clip::UV_SNAP;
 /// A picture corner is accepted on the mirror when its reflected UV is within this of the corner.
 pub const CORNER_UV_TOLERANCE: f64 = 1e-12;
 /// Central differences for the map's Jacobian step this fraction of the triangle's parameter
@@ -462,20 +460,7 @@ fn snap_to(c: Constraint, mut e: Eval) -> Eval {
     e
 }
 
-/// Clamps into the rectangle and snaps coordinates within [`UV_SNAP`] of an edge onto it.
-pub fn snap(uv: DVec2) -> DVec2 {
-    let s = |c: f64| {
-        let c = c.clamp(0.0, 1.0);
-        if c < UV_SNAP {
-            0.0
-        } else if c > 1.0 - UV_SNAP {
-            1.0
-        } else {
-            c
-        }
-    };
-    DVec2::new(s(uv.x), s(uv.y))
-}
+pub use crate::bake::clip::snap_to_rectangle as snap;
 
 /// Whether the picture triangle of three evaluated corners folds against the map's orientation
 /// at its corners (a caustic crosses it).
