@@ -17,7 +17,10 @@ use slidecast::export::{ExportImage, ExportMaterial, ExportMesh, ExportScene, wr
 use slidecast::run::{BakeOptions, bake_projections, bake_scene, item_extras, load};
 
 fn demo(c: &mut Criterion) {
-    let scene = load(None).expect("built-in demo");
+    // The demo's first frame as a still (the 120-frame clip is measured by `slidecast bake`,
+    // README "Animation: the 120-frame demo").
+    let mut scene = load(None).expect("built-in demo");
+    scene.output.frames = 1;
     let pose = scene.pose(0).expect("pose 0");
     let options = BakeOptions::default();
     let dir = tempfile::tempdir().expect("temp dir");

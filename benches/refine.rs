@@ -69,7 +69,10 @@ fn refine(c: &mut Criterion) {
         })
     });
 
-    let scene = load(None).expect("built-in demo");
+    // The demo's first frame as a still (the 120-frame clip is measured by `slidecast bake`,
+    // README "Animation: the 120-frame demo").
+    let mut scene = load(None).expect("built-in demo");
+    scene.output.frames = 1;
     let pose = scene.pose(0).expect("pose 0");
     for (name, no_refine) in [
         ("demo_slide_refined", false),

@@ -11,7 +11,10 @@ use slidecast::render::{Camera, raster, reference, textures};
 use slidecast::run::{BakeOptions, build_export_for, load};
 
 fn render(c: &mut Criterion) {
-    let scene = load(None).expect("built-in demo");
+    // The demo's first frame as a still (the 120-frame clip is measured by `slidecast bake`,
+    // README "Animation: the 120-frame demo").
+    let mut scene = load(None).expect("built-in demo");
+    scene.output.frames = 1;
     let pose = scene.pose(0).expect("pose 0");
     let camera = Camera::new(&pose.eye, 512, 512).expect("camera");
     let tex = textures(&scene);
