@@ -21,6 +21,8 @@ const BAR_DELAY: Duration = Duration::from_millis(400);
 /// A progress bar on stderr, drawn only when stderr is a terminal and the bake is not quick.
 struct Bar {
     bar: ProgressBar,
+    /// The current item's label, which each round's message starts with.
+    item: std::sync::Mutex<String>,
     started: Instant,
     wanted: bool,
     shown: AtomicBool,
@@ -36,6 +38,7 @@ impl Bar {
         );
         Bar {
             bar,
+            item: std::sync::Mutex::new(String::new()),
             started: Instant::now(),
             wanted: wanted && std::io::stderr().is_terminal(),
             shown: AtomicBool::new(false),
@@ -62,18 +65,19 @@ impl Progress for Bar {
         self.bar.set_length(items as u64);
     }
     fn item(&self, node: &str, frames: usize) {
-        self.bar.set_message(if frames > 1 {
+        let label = if frames > 1 {
             format!("{node} over {frames} frames")
         } else {
             node.to_string()
-        });
+        };
+        self.bar.set_message(label.clone());
+        *self.item.lock().unwrap_or_else(|e| e.into_inner()) = label;
         self.show_if_slow();
     }
     fn round(&self, round: u32, triangles: usize) {
-        let message = self.bar.message();
-        let node = message.split(": round").next().unwrap_or_default();
+        let item = self.item.lock().unwrap_or_else(|e| e.into_inner()).clone();
         self.bar
-            .set_message(format!("{node}: round {round}, {triangles} triangles"));
+            .set_message(format!("{item}: round {round}, {triangles} triangles"));
         self.show_if_slow();
     }
     fn item_done(&self) {

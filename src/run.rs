@@ -558,12 +558,12 @@ fn build_export(
         for (i, def) in scene.surfaces.iter().enumerate() {
             let which: &[Pose] = if def.moves() { poses } else { &poses[..1] };
             progress.item(&format!("surface:{}", def.name), which.len());
-            let computing = Instant::now();
-            let frames: Vec<ExportMesh> = which
-                .par_iter()
-                .map(|p| surface_mesh(scene, p, i, scene_size))
-                .collect();
-            compute += computing.elapsed();
+            let frames: Vec<ExportMesh> = timed(&mut compute, || {
+                which
+                    .par_iter()
+                    .map(|p| surface_mesh(scene, p, i, scene_size))
+                    .collect()
+            });
             encode_item(
                 &mut export,
                 &format!("surface:{}", def.name),

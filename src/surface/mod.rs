@@ -126,6 +126,8 @@ pub struct PosedSurface {
     pub transform: Similarity,
     /// The world box around the surface, computed once.
     world_bounds: Aabb,
+    /// That box widened by [`BOUNDS_MARGIN_RELATIVE`] of its size: rays missing it are skipped.
+    ray_box: Aabb,
     /// What [`Self::cast_ray`] did, counted from any thread.
     pub rays: RayCounts,
 }
@@ -156,11 +158,13 @@ impl PosedSurface {
         transform: Similarity,
     ) -> PosedSurface {
         let world_bounds = transform.bounds(local.local_bounds());
+        let size = world_bounds.diagonal().max(f64::MIN_POSITIVE);
         PosedSurface {
             name: name.into(),
             local,
             transform,
             world_bounds,
+            ray_box: world_bounds.expanded(BOUNDS_MARGIN_RELATIVE * size),
             rays: RayCounts::default(),
         }
     }
@@ -192,13 +196,7 @@ impl PosedSurface {
     ) -> Option<RayHit> {
         self.rays.cast.fetch_add(1, Ordering::Relaxed);
         // A ray that misses the (slightly widened) box cannot hit: no walk, no root finding.
-        let margin = BOUNDS_MARGIN_RELATIVE * self.scale();
-        if self
-            .world_bounds
-            .expanded(margin)
-            .ray_interval(ray, range)
-            .is_none()
-        {
+        if self.ray_box.ray_interval(ray, range).is_none() {
             self.rays.outside_bounds.fetch_add(1, Ordering::Relaxed);
             return None;
         }

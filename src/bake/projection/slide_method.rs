@@ -34,6 +34,27 @@ pub const BREAK_UV_TOLERANCE: f64 = 1e-12;
 struct SlideVertex {
     uv: DVec2,
     hits: Vec<Option<SurfacePoint>>,
+    /// Per frame, whether its ray surely hits (see [`Ctx::surely_hits`]), found once with the hit.
+    sure: Vec<bool>,
+}
+
+impl SlideVertex {
+    /// Casts the ray through `uv` in every frame.
+    fn cast(uv: DVec2, frames: &[Ctx]) -> SlideVertex {
+        SlideVertex {
+            uv,
+            hits: frames.iter().map(|cx| cx.cast(uv)).collect(),
+            sure: frames.iter().map(|cx| cx.surely_hits(uv)).collect(),
+        }
+    }
+
+    fn at(&self, f: usize) -> FrameVertex {
+        FrameVertex {
+            uv: self.uv,
+            hit: self.hits[f],
+            sure: self.sure[f],
+        }
+    }
 }
 
 /// A grid point and its hit in one frame.
@@ -41,6 +62,8 @@ struct SlideVertex {
 struct FrameVertex {
     uv: DVec2,
     hit: Option<SurfacePoint>,
+    /// The ray surely hits (break searches' midpoints leave it false: it is not asked there).
+    sure: bool,
 }
 
 /// What lies along a working edge, oriented from the smaller index to the larger.
@@ -120,6 +143,7 @@ impl Ctx<'_, '_> {
             let m = FrameVertex {
                 uv,
                 hit: self.cast(uv),
+                sure: false,
             };
             let to_b = match (m.hit, lo.hit, hi.hit) {
                 (None, _, None) => true,
@@ -147,9 +171,7 @@ impl Ctx<'_, '_> {
         match (a.hit, b.hit) {
             (None, None) => EdgeInfo::Smooth,
             // every ray between surely hits, once, continuously: nothing to search
-            (Some(_), Some(_)) if self.surely_hits(a.uv) && self.surely_hits(b.uv) => {
-                EdgeInfo::Smooth
-            }
+            (Some(_), Some(_)) if a.sure && b.sure => EdgeInfo::Smooth,
             (Some(ha), Some(hb)) if self.smooth(a.uv, &ha, b.uv, &hb, 0, rays) => EdgeInfo::Smooth,
             _ => EdgeInfo::Break(self.find_break(a, b, rays)),
         }
@@ -256,12 +278,6 @@ struct SlideWork<'a, 'b> {
     info: HashMap<EdgeKey, Vec<EdgeInfo>>,
 }
 
-impl SlideWork<'_, '_> {
-    fn cast_all(&self, uv: DVec2) -> Vec<Option<SurfacePoint>> {
-        self.frames.iter().map(|cx| cx.cast(uv)).collect()
-    }
-}
-
 impl Working for SlideWork<'_, '_> {
     fn frames(&self) -> usize {
         self.frames.len()
@@ -284,17 +300,7 @@ impl Working for SlideWork<'_, '_> {
                     .frames
                     .iter()
                     .enumerate()
-                    .map(|(f, cx)| {
-                        let fa = FrameVertex {
-                            uv: a.uv,
-                            hit: a.hits[f],
-                        };
-                        let fb = FrameVertex {
-                            uv: b.uv,
-                            hit: b.hits[f],
-                        };
-                        cx.edge_info(fa, fb, &mut rays)
-                    })
+                    .map(|(f, cx)| cx.edge_info(a.at(f), b.at(f), &mut rays))
                     .collect();
                 // Most edges are smooth in every frame: keep nothing for them.
                 let all_smooth = per_frame.iter().all(|i| matches!(i, EdgeInfo::Smooth));
@@ -323,10 +329,7 @@ impl Working for SlideWork<'_, '_> {
             .par_iter()
             .map(|e| {
                 let uv = (self.verts[e.0 as usize].uv + self.verts[e.1 as usize].uv) * 0.5;
-                SlideVertex {
-                    uv,
-                    hits: self.cast_all(uv),
-                }
+                SlideVertex::cast(uv, &self.frames)
             })
             .collect();
         stats.rays += (mids.len() * self.frames.len()) as u64;
@@ -376,10 +379,7 @@ pub fn bake_clip(inputs: &[ProjectionInput]) -> Vec<BakedMesh> {
     };
     work.verts = grid
         .par_iter()
-        .map(|&uv| SlideVertex {
-            uv,
-            hits: work.cast_all(uv),
-        })
+        .map(|&uv| SlideVertex::cast(uv, &work.frames))
         .collect();
     stats.rays += (work.verts.len() * inputs.len()) as u64;
     let tris = grid_triangles(nu, nv);
