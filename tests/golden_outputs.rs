@@ -64,16 +64,29 @@ fn current_hashes(dir: &Path) -> BTreeMap<String, String> {
         .filter(|p| p.extension().is_some_and(|e| e == "toml"))
         .collect();
     scenes.sort();
-    assert!(scenes.len() >= 19, "expected the sample scenes, found {scenes:?}");
+    assert!(
+        scenes.len() >= 19,
+        "expected the sample scenes, found {scenes:?}"
+    );
 
     let out = |name: &str| dir.join(name).to_str().unwrap().to_string();
     slidecast(&["bake", "-o", &out("demo.glb")]);
     for scene in &scenes {
         let stem = scene.file_stem().unwrap().to_str().unwrap();
-        slidecast(&["bake", scene.to_str().unwrap(), "-o", &out(&format!("{stem}.glb"))]);
+        slidecast(&[
+            "bake",
+            scene.to_str().unwrap(),
+            "-o",
+            &out(&format!("{stem}.glb")),
+        ]);
     }
     // the multi-file writer: .gltf with its .bin and image beside it
-    slidecast(&["bake", "scenes/sheet.toml", "-o", &out("sheet_gltf/sheet.gltf")]);
+    slidecast(&[
+        "bake",
+        "scenes/sheet.toml",
+        "-o",
+        &out("sheet_gltf/sheet.gltf"),
+    ]);
     // the rasterizer, the exact reference and the diff heat map
     for (flag, name) in [
         (None, "raster"),
@@ -81,7 +94,14 @@ fn current_hashes(dir: &Path) -> BTreeMap<String, String> {
         (Some("--diff"), "diff"),
     ] {
         let file = out(&format!("sphere_render/{name}.png"));
-        let mut args = vec!["render", "scenes/sphere.toml", "--size", "192x128", "-o", &file];
+        let mut args = vec![
+            "render",
+            "scenes/sphere.toml",
+            "--size",
+            "192x128",
+            "-o",
+            &file,
+        ];
         args.extend(flag);
         slidecast(&args);
     }
@@ -94,7 +114,12 @@ fn current_hashes(dir: &Path) -> BTreeMap<String, String> {
             if path.is_dir() {
                 stack.push(path);
             } else {
-                let name = path.strip_prefix(dir).unwrap().to_str().unwrap().to_string();
+                let name = path
+                    .strip_prefix(dir)
+                    .unwrap()
+                    .to_str()
+                    .unwrap()
+                    .to_string();
                 hashes.insert(name, sha256_hex(&path));
             }
         }
@@ -129,7 +154,11 @@ fn every_output_is_byte_identical_to_the_recorded_one() {
         }
         std::fs::create_dir_all(golden_file().parent().unwrap()).unwrap();
         std::fs::write(golden_file(), text).unwrap();
-        eprintln!("recorded {} hashes in {}", hashes.len(), golden_file().display());
+        eprintln!(
+            "recorded {} hashes in {}",
+            hashes.len(),
+            golden_file().display()
+        );
         return;
     }
 
