@@ -12,6 +12,7 @@ pub mod bake;
 pub mod batch;
 pub mod export;
 pub mod geom;
+pub mod math;
 pub mod progress;
 pub mod render;
 pub mod run;
