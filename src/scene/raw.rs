@@ -4,6 +4,8 @@
 //!
 //! Nothing is checked here beyond TOML types; [`super::check`] turns these into a [`super::Scene`].
 
+use std::ops::Range;
+
 use serde::Deserialize;
 use toml::Spanned;
 
@@ -114,6 +116,35 @@ pub struct RawSurface {
     pub d: Option<Num>,
     // mesh
     pub file: Option<Spanned<String>>,
+}
+
+impl RawSurface {
+    /// The kind-specific keys (every field but `name`, `kind`, `resolution` and `transform`),
+    /// each with its span where the row has it: what [`super::check`] compares with the keys
+    /// the kind takes. A new field above is a new entry here.
+    pub fn kind_keys(&self) -> [(&'static str, Option<Range<usize>>); 16] {
+        fn span<T>(v: &Option<Spanned<T>>) -> Option<Range<usize>> {
+            v.as_ref().map(Spanned::span)
+        }
+        [
+            ("x", span(&self.x)),
+            ("y", span(&self.y)),
+            ("z", span(&self.z)),
+            ("u", span(&self.u)),
+            ("v", span(&self.v)),
+            ("center", span(&self.center)),
+            ("radius", span(&self.radius)),
+            ("axis", span(&self.axis)),
+            ("major", span(&self.major)),
+            ("minor", span(&self.minor)),
+            ("normal", span(&self.normal)),
+            ("size", span(&self.size)),
+            ("cx", span(&self.cx)),
+            ("cy", span(&self.cy)),
+            ("d", span(&self.d)),
+            ("file", span(&self.file)),
+        ]
+    }
 }
 
 #[derive(Debug, Deserialize)]
