@@ -51,7 +51,7 @@ impl Ctx<'_> {
             Some(n) => self.positive_constant(n, "output.tolerance")?,
             None => 0.5,
         };
-        let surfaces = raw.surfaces.as_ref().map_or(true, |s| *s.get_ref());
+        let surfaces = raw.surfaces.as_ref().is_none_or(|s| *s.get_ref());
         Ok(Output {
             file,
             frames,
@@ -211,7 +211,7 @@ impl Ctx<'_> {
             _ => IntersectMethod::Robust,
         };
         let resolution = self.resolution(&p.resolution, &k("resolution"))?;
-        let shadows = p.shadows.as_ref().map_or(true, |s| *s.get_ref());
+        let shadows = p.shadows.as_ref().is_none_or(|s| *s.get_ref());
         let brightness = self.scalar_or(&p.brightness, &k("brightness"), 0.6)?;
         Ok(ProjectionDef {
             projector,
