@@ -57,7 +57,8 @@
 //! from the lamp into the slide. The error is `|(Δu W, Δv H)|` texels, as in [`super::error`].
 //! Triangles above `output.tolerance` (or without a P3P solution) are bisected in the slide (new
 //! corners by the lamp's ray through the slide midpoint, pinned to the surface near the blended
-//! corners) until below it or [`MIN_EDGE_TEXELS`] long.
+//! corners) until below it or [`RefineLimits::min_edge_texels`] long, by the bakes' refinement
+//! driver ([`super::refine`]).
 //!
 //! # Output, animation
 //!
@@ -71,17 +72,18 @@
 //! longest chord from the blended corners spans a break (shadow edge, silhouette) and is treated as
 //! partly hidden.
 
-use rustc_hash::{FxHashMap as HashMap, FxHashSet as HashSet};
+use std::sync::atomic::{AtomicU64, Ordering};
 
 use glam::{DVec2, DVec3};
 use rayon::prelude::*;
 
 use super::error::{GRAZING_COSINE, SAMPLES, UvVertex, summarize};
-use super::projection::{MAX_ROUNDS, MAX_TRIANGLES, MIN_EDGE_TEXELS, ProjectionInput};
-use super::refine::{EdgeKey, closure, edges, split};
+use super::projection::ProjectionInput;
+use super::refine::{EdgeKey, Refinable, RefineLimits, refine};
 use super::{BakeStats, BakedMesh, shade};
 use crate::geom::Ray;
 use crate::geom::p3p::{P3pSolutions, solve_lambda_twist, solve_quartic};
+use crate::progress::Silent;
 use crate::scene::P3pSolver;
 use crate::scene::pose::EyePose;
 use crate::surface::{IntersectMethod, PosedSurface, SurfaceParam, SurfacePoint};
@@ -560,18 +562,7 @@ pub fn bake_illusion_frames(inputs: &[IllusionInput]) -> Vec<IllusionFrame> {
     let Some(first) = inputs.first() else {
         return Vec::new();
     };
-    let frames: Vec<Frame> = inputs
-        .iter()
-        .map(|input| Frame {
-            input,
-            surface: input.projection.surface,
-            eye: input.projection.eye,
-            light: input.projection.light,
-            method: input.projection.intersect,
-            scale: input.projection.surface.scale(),
-            view: View::new(&input.view),
-        })
-        .collect();
+    let frames: Vec<Frame> = inputs.iter().map(Frame::new).collect();
     let settings = &first.projection;
     let mut stats = BakeStats {
         method: match first.solver {
@@ -583,8 +574,53 @@ pub fn bake_illusion_frames(inputs: &[IllusionInput]) -> Vec<IllusionFrame> {
     // The working triangulation: the first frame's projection mesh.
     let base = super::projection::bake_projection(settings);
     stats.rays += base.stats.rays;
-    let mut verts: Vec<WorkVertex> = base
-        .vertices
+    let verts = starting_vertices(&base, &frames);
+    stats.rays += (verts.len() * frames.len() * 2) as u64;
+    let mut work = Cloud {
+        frames,
+        verts,
+        texels: settings.texels,
+        tolerance: settings.tolerance,
+        rays: AtomicU64::new(0),
+        limits: RefineLimits::DEFAULT,
+    };
+    // the projection bake inside reports its own rounds; these are not reported
+    let refined = refine(
+        &mut work,
+        base.triangles,
+        settings.refine,
+        &Silent,
+        &mut stats,
+    );
+    stats.rays += work.rays.load(Ordering::Relaxed);
+    assemble(
+        &work.frames,
+        &work.verts,
+        &refined.triangles,
+        &refined.measured,
+        stats,
+    )
+}
+
+impl<'a, 'b> Frame<'a, 'b> {
+    fn new(input: &'a IllusionInput<'b>) -> Self {
+        Frame {
+            input,
+            surface: input.projection.surface,
+            eye: input.projection.eye,
+            light: input.projection.light,
+            method: input.projection.intersect,
+            scale: input.projection.surface.scale(),
+            view: View::new(&input.view),
+        }
+    }
+}
+
+/// The working vertices of the projection mesh `base` (the first frame's): each one's slide UV
+/// and its corner in every frame (the base vertex itself in the first, the lamp's ray through
+/// its slide point in the others).
+fn starting_vertices(base: &BakedMesh, frames: &[Frame]) -> Vec<WorkVertex> {
+    base.vertices
         .par_iter()
         .map(|v| WorkVertex {
             uv: v.uv,
@@ -601,15 +637,69 @@ pub fn bake_illusion_frames(inputs: &[IllusionInput]) -> Vec<IllusionFrame> {
                 })
                 .collect(),
         })
-        .collect();
-    stats.rays += (verts.len() * frames.len() * 2) as u64;
-    let mut tris = base.triangles.clone();
-    let texels = settings.texels;
-    let mut cache: HashMap<[u32; 3], Vec<Placed>> = HashMap::default();
-    let place_all = |verts: &[WorkVertex], t: [u32; 3]| -> Vec<Placed> {
-        let v = t.map(|i| &verts[i as usize]);
+        .collect()
+}
+
+/// The cloud's working mesh as the refinement driver sees it: triangles of the slide, each
+/// measured by its placement in every frame. Marked: triangles over the tolerance in a frame
+/// where shown (longest slide edge above [`RefineLimits::min_edge_texels`]), placed by the
+/// fallback in one (above [`FALLBACK_EDGE_TEXELS`]), or partly hidden in one (above
+/// [`VISIBILITY_EDGE_TEXELS`]).
+struct Cloud<'a, 'b> {
+    frames: Vec<Frame<'a, 'b>>,
+    verts: Vec<WorkVertex>,
+    /// Slide image size in texels.
+    texels: DVec2,
+    tolerance: f64,
+    /// Rays cast placing triangles (from any thread).
+    rays: AtomicU64,
+    limits: RefineLimits,
+}
+
+impl Cloud<'_, '_> {
+    fn over(&self, p: &Placed) -> bool {
+        p.seen == Seen::Shown && p.max_error > self.tolerance
+    }
+
+    /// The midpoint of working edge `(p, q)`: the lamp's ray through its slide midpoint in every
+    /// frame, pinned near the surface midpoint of the corners in the first.
+    fn midpoint(&self, p: &WorkVertex, q: &WorkVertex) -> WorkVertex {
+        let uv = (p.uv + q.uv) * 0.5;
+        WorkVertex {
+            uv,
+            frames: self
+                .frames
+                .iter()
+                .enumerate()
+                .map(|(f, fr)| {
+                    let guess = match (f, p.frames[f], q.frames[f]) {
+                        (0, Some(a), Some(b)) => Some(fr.surface.midpoint(&a.at, &b.at)),
+                        _ => None,
+                    };
+                    fr.lamp_point(uv, guess.as_ref()).map(|at| fr.corner(at))
+                })
+                .collect(),
+        }
+    }
+}
+
+impl Refinable for Cloud<'_, '_> {
+    /// Per frame, the triangle's placement.
+    type Measured = Vec<Placed>;
+
+    fn limits(&self) -> &RefineLimits {
+        &self.limits
+    }
+
+    fn edge_length(&self, a: u32, b: u32) -> f64 {
+        ((self.verts[a as usize].uv - self.verts[b as usize].uv) * self.texels).length()
+    }
+
+    fn measure(&self, t: [u32; 3], _root: u32, _may_split: bool) -> Vec<Placed> {
+        let v = t.map(|i| &self.verts[i as usize]);
         let mut prev: Option<[DVec3; 3]> = None;
-        frames
+        let placed: Vec<Placed> = self
+            .frames
             .iter()
             .enumerate()
             .map(|(f, fr)| {
@@ -619,91 +709,43 @@ pub fn bake_illusion_frames(inputs: &[IllusionInput]) -> Vec<IllusionFrame> {
                 }
                 p
             })
-            .collect()
-    };
-    loop {
-        let todo: Vec<[u32; 3]> = tris
-            .iter()
-            .copied()
-            .filter(|t| !cache.contains_key(t))
             .collect();
-        let made: Vec<([u32; 3], Vec<Placed>)> = todo
-            .par_iter()
-            .map(|&t| (t, place_all(&verts, t)))
-            .collect();
-        stats.rays += made
-            .iter()
-            .flat_map(|(_, p)| p.iter().map(|p| p.rays as u64))
-            .sum::<u64>();
-        cache.extend(made);
-        let len =
-            |a: u32, b: u32| ((verts[a as usize].uv - verts[b as usize].uv) * texels).length();
-        let longest = |t: &[u32; 3]| edges(*t).iter().map(|e| len(e.0, e.1)).fold(0.0, f64::max);
-        let over = |p: &Placed| p.seen == Seen::Shown && p.max_error > settings.tolerance;
-        let marked: Vec<bool> = tris
-            .iter()
-            .map(|t| {
-                let placed = &cache[t];
-                let l = longest(t);
-                (placed.iter().any(over) && l > MIN_EDGE_TEXELS)
-                    || (placed.iter().any(|p| p.seen == Seen::Shown && p.fallback)
-                        && l > FALLBACK_EDGE_TEXELS)
-                    || (placed.iter().any(|p| p.seen == Seen::Partly) && l > VISIBILITY_EDGE_TEXELS)
-            })
-            .collect();
-        if !settings.refine
-            || stats.rounds >= MAX_ROUNDS
-            || tris.len() >= MAX_TRIANGLES
-            || !marked.iter().any(|m| *m)
-        {
-            stats.unconverged = tris
-                .iter()
-                .filter(|t| {
-                    cache[*t]
-                        .iter()
-                        .any(|p| p.seen == Seen::Shown && p.max_error > settings.tolerance)
-                })
-                .count();
-            break;
-        }
-        stats.rounds += 1;
-        let mut split_edges: Vec<EdgeKey> = closure(&tris, &marked, &len).into_iter().collect();
-        split_edges.sort_unstable();
-        let mids: Vec<WorkVertex> = split_edges
-            .par_iter()
-            .map(|e| {
-                let (p, q) = (&verts[e.0 as usize], &verts[e.1 as usize]);
-                let uv = (p.uv + q.uv) * 0.5;
-                WorkVertex {
-                    uv,
-                    frames: frames
-                        .iter()
-                        .enumerate()
-                        .map(|(f, fr)| {
-                            let guess = match (f, p.frames[f], q.frames[f]) {
-                                (0, Some(a), Some(b)) => Some(fr.surface.midpoint(&a.at, &b.at)),
-                                _ => None,
-                            };
-                            fr.lamp_point(uv, guess.as_ref()).map(|at| fr.corner(at))
-                        })
-                        .collect(),
-                }
-            })
-            .collect();
-        stats.rays += (mids.len() * frames.len() * 2) as u64;
-        let mut midpoints: HashMap<EdgeKey, u32> = HashMap::default();
-        for (e, m) in split_edges.into_iter().zip(mids) {
-            verts.push(m);
-            midpoints.insert(e, verts.len() as u32 - 1);
-        }
-        let len =
-            |a: u32, b: u32| ((verts[a as usize].uv - verts[b as usize].uv) * texels).length();
-        let (next, _) = split(&tris, &midpoints, &len);
-        let keep: HashSet<[u32; 3]> = next.iter().copied().collect();
-        cache.retain(|t, _| keep.contains(t));
-        tris = next;
+        let rays: u64 = placed.iter().map(|p| p.rays as u64).sum();
+        self.rays.fetch_add(rays, Ordering::Relaxed);
+        placed
     }
-    assemble(&frames, &verts, &tris, &cache, stats)
+
+    fn above_tolerance(&self, placed: &Vec<Placed>) -> bool {
+        placed.iter().any(|p| self.over(p))
+    }
+
+    fn marked(&self, t: [u32; 3], placed: &Vec<Placed>) -> bool {
+        let l = self.longest_edge_length(t);
+        (placed.iter().any(|p| self.over(p)) && l > self.limits.min_edge_texels)
+            || (placed.iter().any(|p| p.seen == Seen::Shown && p.fallback)
+                && l > FALLBACK_EDGE_TEXELS)
+            || (placed.iter().any(|p| p.seen == Seen::Partly) && l > VISIBILITY_EDGE_TEXELS)
+    }
+
+    fn add_midpoints(
+        &mut self,
+        edges: &[EdgeKey],
+        _triangles: &[[u32; 3]],
+        _roots: &[u32],
+        stats: &mut BakeStats,
+    ) -> Vec<u32> {
+        let mids: Vec<WorkVertex> = edges
+            .par_iter()
+            .map(|e| self.midpoint(&self.verts[e.0 as usize], &self.verts[e.1 as usize]))
+            .collect();
+        stats.rays += (mids.len() * self.frames.len() * 2) as u64;
+        mids.into_iter()
+            .map(|m| {
+                self.verts.push(m);
+                self.verts.len() as u32 - 1
+            })
+            .collect()
+    }
 }
 
 /// Writes the cloud: the triangles shown in some frame, three vertices each, collapsed where
@@ -712,7 +754,7 @@ fn assemble(
     frames: &[Frame],
     verts: &[WorkVertex],
     tris: &[[u32; 3]],
-    cache: &HashMap<[u32; 3], Vec<Placed>>,
+    placements: &[Vec<Placed>],
     stats: BakeStats,
 ) -> Vec<IllusionFrame> {
     let n = frames.len();
@@ -722,8 +764,7 @@ fn assemble(
     for (f, s) in frame_stats.iter_mut().enumerate() {
         s.missed_rays = verts.iter().filter(|v| v.frames[f].is_none()).count() as u64;
     }
-    for t in tris {
-        let placed = &cache[t];
+    for (t, placed) in tris.iter().zip(placements) {
         let shown: Vec<usize> = (0..n).filter(|&f| placed[f].seen == Seen::Shown).collect();
         let Some(&first) = shown.first() else {
             continue;

@@ -6,7 +6,8 @@
 //!   into the slide and clipped exactly), with shadows.
 //! - [`reflection`]: a planar picture seen from the eye in a curved mirror (the thesis's texture
 //!   reflection), clipped exactly against the picture and where the reflection is real.
-//! - [`refine`]: conforming longest-edge bisection shared by the bakes.
+//! - [`refine`]: the refinement driver every bake runs ([`refine::Refinable`],
+//!   [`refine::RefineLimits`]) and its conforming longest-edge bisection.
 //! - [`error`]: the texture error in texels that drives refinement and is reported.
 //! - [`illusion`]: the illusion cloud, congruent copies of the slide triangles on the eye's rays
 //!   (perspective-three-point per triangle), visible from the eye only.

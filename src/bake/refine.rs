@@ -1,12 +1,244 @@
-//! Conforming refinement of a triangle mesh by longest-edge bisection.
+//! Conforming refinement of a triangle mesh by longest-edge bisection, and the one refinement
+//! driver every bake runs ([`refine`]).
+//!
+//! # Bisection
 //!
 //! Each marked triangle has its longest edge split; a triangle with any split edge must also
 //! have its own longest edge split (the closure, iterated to a fixed point), so every split edge
 //! is split in both triangles that share it and no T-junction (crack) appears. A triangle then
 //! splits into 2, 3 or 4 children depending on which of its edges are split (Rivara's
 //! longest-edge bisection with the 1-2-3 split), all with the parent's orientation.
+//!
+//! # The driver
+//!
+//! A bake describes its working mesh by the [`Refinable`] trait: the edge length that
+//! bisection compares (texels of the slide or picture image, or the mirror's own length),
+//! how one working triangle is measured (its pieces' texture error, borders, folds, visibility:
+//! whatever the bake needs to decide, kept as [`Refinable::Measured`]), which measured triangles
+//! are marked for splitting, and how the midpoint of a split edge becomes a new working vertex.
+//! [`refine`] then runs the rounds, the same for every bake:
+//!
+//! 1. [`Refinable::prepare`] sees the round's triangles (per-edge work such as break searches);
+//! 2. every triangle not measured before is measured, in parallel. Results are kept per
+//!    triangle, addressed by its index in the round's triangle list, and a triangle that a
+//!    round leaves unsplit keeps its result, so a round measures only what it made;
+//! 3. **the stop test**: refinement stops when it is off, when [`RefineLimits::max_rounds`]
+//!    rounds have run, when the mesh has [`RefineLimits::max_triangles`] working triangles or
+//!    more, or when no triangle is marked. The triangles still above the tolerance then are
+//!    counted in [`BakeStats::unconverged`];
+//! 4. otherwise the marked triangles' [`closure`] is taken, its edges sorted (so midpoints are
+//!    numbered in edge order, whatever the hash order), their midpoints added
+//!    ([`Refinable::add_midpoints`]) and the mesh [`split`].
+//!
+//! A triangle's measurement may stop early when the round is sure to split it (the driver tells
+//! [`Refinable::measure`] whether this round may split at all); [`Refinable::complete`]
+//! measures in full whatever is kept at the end.
+//!
+//! **Conformity.** Every round splits a closed set of edges, each in all the triangles that have
+//! it, so a conforming starting mesh stays conforming after any number of rounds: no
+//! T-junctions, hence no cracks between neighbouring triangles in the baked mesh. Each working
+//! triangle also remembers its root, the starting triangle it descends from, so a bake whose
+//! starting triangles carry their own charts (a mirror's patches and faces) can evaluate its
+//! descendants there.
 
+use rayon::prelude::*;
 use rustc_hash::{FxHashMap as HashMap, FxHashSet as HashSet};
+
+use super::BakeStats;
+use crate::progress::Progress;
+
+/// What stops refinement, and the sizes below which the bakes stop splitting. The defaults
+/// ([`RefineLimits::DEFAULT`]) are those every bake uses.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct RefineLimits {
+    /// Refinement rounds at most (24).
+    pub max_rounds: u32,
+    /// Refinement stops adding triangles past this many working triangles (4 000 000).
+    pub max_triangles: usize,
+    /// A triangle is not split for its error once its longest edge (or its pieces' span) is
+    /// below this many texels (0.25); its error then counts as unconverged if still above the
+    /// tolerance.
+    pub min_edge_texels: f64,
+    /// Triangles crossed by a border (shadow, silhouette, the surface's edge, where a
+    /// reflection stops being real) are split until their longest edge (or their pieces' span)
+    /// is at most this many texels (8), so the straight border pieces between exact border
+    /// points stay well under a texel from the true border curve.
+    pub border_edge_texels: f64,
+}
+
+impl RefineLimits {
+    /// The limits every bake uses.
+    pub const DEFAULT: RefineLimits = RefineLimits {
+        max_rounds: 24,
+        max_triangles: 4_000_000,
+        min_edge_texels: 0.25,
+        border_edge_texels: 8.0,
+    };
+}
+
+impl Default for RefineLimits {
+    fn default() -> Self {
+        Self::DEFAULT
+    }
+}
+
+/// A working mesh that [`refine`] can measure and split: what differs between the bakes.
+pub trait Refinable: Sync {
+    /// What measuring one working triangle yields, kept until the triangle is split.
+    type Measured: Send;
+
+    /// The limits this bake refines under.
+    fn limits(&self) -> &RefineLimits;
+
+    /// Length of edge `(a, b)`, the measure longest-edge bisection compares (texels of the
+    /// image for the projection and illusion, the mirror's length for the reflection).
+    fn edge_length(&self, a: u32, b: u32) -> f64;
+
+    /// The longest of a triangle's three [`Refinable::edge_length`]s.
+    fn longest_edge_length(&self, t: [u32; 3]) -> f64 {
+        edges(t)
+            .iter()
+            .map(|e| self.edge_length(e.0, e.1))
+            .fold(0.0, f64::max)
+    }
+
+    /// Work done once per round before measuring, on the round's triangles (per-edge break
+    /// searches); nothing by default.
+    fn prepare(&mut self, triangles: &[[u32; 3]], stats: &mut BakeStats) {
+        let _ = (triangles, stats);
+    }
+
+    /// Measures working triangle `t`, descended from starting triangle `root`. `may_split`:
+    /// this round splits what is marked (refinement is on and no limit has been reached), so
+    /// the measurement may stop once it is sure the triangle will be marked.
+    fn measure(&self, t: [u32; 3], root: u32, may_split: bool) -> Self::Measured;
+
+    /// Whether a measured triangle is above the tolerance (counted as unconverged when
+    /// refinement stops).
+    fn above_tolerance(&self, measured: &Self::Measured) -> bool;
+
+    /// Whether a measured triangle is to be split this round.
+    fn marked(&self, t: [u32; 3], measured: &Self::Measured) -> bool;
+
+    /// Adds the midpoints of `edges` (sorted) as new working vertices, returning their indices
+    /// in the same order. `triangles` and `roots` are the round's mesh, before the split.
+    fn add_midpoints(
+        &mut self,
+        edges: &[EdgeKey],
+        triangles: &[[u32; 3]],
+        roots: &[u32],
+        stats: &mut BakeStats,
+    ) -> Vec<u32>;
+
+    /// A kept triangle's measurement made complete (where [`Refinable::measure`] stopped
+    /// early); unchanged by default.
+    fn complete(&self, t: [u32; 3], root: u32, measured: Self::Measured) -> Self::Measured {
+        let _ = (t, root);
+        measured
+    }
+}
+
+/// The outcome of [`refine`]: the final working triangles, aligned with their roots and their
+/// complete measurements.
+#[derive(Clone, Debug)]
+pub struct Refined<M> {
+    pub triangles: Vec<[u32; 3]>,
+    /// Per triangle, the index of the starting triangle it descends from.
+    pub roots: Vec<u32>,
+    /// Per triangle, what [`Refinable::measure`] (and [`Refinable::complete`]) made of it.
+    pub measured: Vec<M>,
+}
+
+/// Refines `triangles` until nothing is marked or a limit stops it (the module docs give the
+/// rounds and the stop test); `enabled: false` measures the starting mesh only. Counts the
+/// rounds run and the unconverged triangles in `stats`; tells `progress` of each round.
+pub fn refine<W: Refinable>(
+    work: &mut W,
+    triangles: Vec<[u32; 3]>,
+    enabled: bool,
+    progress: &dyn Progress,
+    stats: &mut BakeStats,
+) -> Refined<W::Measured> {
+    let limits = *work.limits();
+    let mut roots: Vec<u32> = (0..triangles.len() as u32).collect();
+    let mut tris = triangles;
+    let mut kept: Vec<Option<W::Measured>> = (0..tris.len()).map(|_| None).collect();
+    loop {
+        work.prepare(&tris, stats);
+        let may_split =
+            enabled && stats.rounds < limits.max_rounds && tris.len() < limits.max_triangles;
+        let measured = measure_new(&*work, &tris, &roots, kept, may_split);
+        progress.round(stats.rounds, tris.len());
+        let marked: Vec<bool> = tris
+            .iter()
+            .zip(&measured)
+            .map(|(t, m)| work.marked(*t, m))
+            .collect();
+        if !may_split || !marked.iter().any(|m| *m) {
+            stats.unconverged = measured.iter().filter(|m| work.above_tolerance(m)).count();
+            let measured = measured
+                .into_par_iter()
+                .zip(&tris)
+                .zip(&roots)
+                .map(|((m, t), &root)| work.complete(*t, root, m))
+                .collect();
+            return Refined {
+                triangles: tris,
+                roots,
+                measured,
+            };
+        }
+        stats.rounds += 1;
+        let (next, parent) = split_marked(work, &tris, &roots, &marked, stats);
+        roots = parent.iter().map(|&p| roots[p]).collect();
+        // a triangle that was not split keeps its result
+        let mut old: Vec<Option<W::Measured>> = measured.into_iter().map(Some).collect();
+        kept = next
+            .iter()
+            .zip(&parent)
+            .map(|(t, &p)| if *t == tris[p] { old[p].take() } else { None })
+            .collect();
+        tris = next;
+    }
+}
+
+/// The round's measurements: those kept from the round before, the others measured now (in
+/// parallel).
+fn measure_new<W: Refinable>(
+    work: &W,
+    tris: &[[u32; 3]],
+    roots: &[u32],
+    kept: Vec<Option<W::Measured>>,
+    may_split: bool,
+) -> Vec<W::Measured> {
+    kept.into_par_iter()
+        .zip(tris)
+        .zip(roots)
+        .map(|((m, t), &root)| m.unwrap_or_else(|| work.measure(*t, root, may_split)))
+        .collect()
+}
+
+/// One round's split: the marked triangles' closure, its midpoints added in edge order, the
+/// mesh split. Returns the new triangles and each one's parent.
+fn split_marked<W: Refinable>(
+    work: &mut W,
+    tris: &[[u32; 3]],
+    roots: &[u32],
+    marked: &[bool],
+    stats: &mut BakeStats,
+) -> (Vec<[u32; 3]>, Vec<usize>) {
+    let mut split_edges: Vec<EdgeKey> = {
+        let w: &W = work;
+        closure(tris, marked, &|a, b| w.edge_length(a, b))
+            .into_iter()
+            .collect()
+    };
+    split_edges.sort_unstable();
+    let ids = work.add_midpoints(&split_edges, tris, roots, stats);
+    let midpoints: HashMap<EdgeKey, u32> = split_edges.into_iter().zip(ids).collect();
+    let w: &W = work;
+    split(tris, &midpoints, &|a, b| w.edge_length(a, b))
+}
 
 /// An undirected edge, smaller index first.
 pub type EdgeKey = (u32, u32);

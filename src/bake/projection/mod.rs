@@ -1,39 +1,29 @@
 //! The projection bake: a projector's picture on a surface.
 //!
-//! Both methods share the refinement loop: build the lit pieces of every working triangle,
-//! measure their texture error ([`super::error`]), bisect the working triangles whose pieces are
-//! above the tolerance (conforming, [`super::refine`]), and repeat until all are below it or the
-//! size / budget limits stop it. The pieces of each working triangle are cached by its corner
-//! indices, so a round only recomputes what it split.
+//! Both methods refine the same way, through the bakes' driver ([`super::refine::refine`]): build
+//! the lit pieces of every working triangle, measure their texture error ([`super::error`]),
+//! bisect the working triangles whose pieces are above the tolerance or crossed by a border
+//! (conforming), and repeat until all are below it or the size / budget limits
+//! ([`RefineLimits`]) stop it. A working triangle keeps its measurement until it is split, so a
+//! round only measures what it made. In a clip (slide method) a triangle is measured frame by
+//! frame ([`probe_order`]) and stops once it is over the tolerance in one frame, where it is
+//! sure to be split.
 
 mod assemble;
 mod slide_method;
 mod surface_method;
 
-use rustc_hash::{FxHashMap as HashMap, FxHashSet as HashSet};
-
 use glam::{DVec2, DVec3};
 use rayon::prelude::*;
 
 use super::error::ErrorProbe;
-use super::refine::{EdgeKey, closure, edges, split};
+use super::refine::{EdgeKey, Refinable, RefineLimits, refine};
 use super::{BakeStats, BakedMesh};
 use crate::geom::SlideFrame;
 use crate::scene::ProjectionMethod;
 use crate::surface::{IntersectMethod, PosedSurface};
 use assemble::{Piece, assemble};
 
-/// Refinement stops splitting a triangle whose longest edge is below this many texels (its
-/// error is then counted as unconverged if still above the tolerance).
-pub const MIN_EDGE_TEXELS: f64 = 0.25;
-/// Triangles crossed by a border (shadow, silhouette, the surface's edge) are split until their
-/// longest edge is at most this many texels, so the straight border pieces between exact border
-/// points stay well under a texel from the true border curve.
-pub const BORDER_EDGE_TEXELS: f64 = 8.0;
-/// Refinement rounds at most.
-pub const MAX_ROUNDS: u32 = 24;
-/// Refinement stops adding triangles past this many working triangles.
-pub const MAX_TRIANGLES: usize = 4_000_000;
 /// Two points count as the same point (shadow rays, border searches) within this fraction of the
 /// surface's size.
 pub const SAME_POINT_RELATIVE: f64 = 1e-9;
@@ -92,8 +82,8 @@ pub fn bake_projection(input: &ProjectionInput) -> BakedMesh {
     }
 }
 
-/// A working triangulation the refinement loop can split: the slide grid (slide method) or the
-/// surface's own triangles (surface method).
+/// A working triangulation the refinement can split: the slide grid (slide method) or the
+/// surface's own triangles (surface method). [`Probing`] makes it [`Refinable`].
 trait Working: Sync {
     /// Frames the working mesh is shared by (one for the surface method).
     fn frames(&self) -> usize {
@@ -209,7 +199,7 @@ fn probe_frames<W: Working, F: Fn(DVec3) -> Option<DVec2>>(
     }
 }
 
-/// The outcome of [`refine_loop`]: the final working triangles and what was measured of them.
+/// The outcome of [`refine_working`]: the final working triangles and what was measured of them.
 struct Refined {
     tris: Vec<[u32; 3]>,
     probed: Vec<Probed>,
@@ -250,13 +240,84 @@ impl Refined {
     }
 }
 
+/// A [`Working`] mesh measured by its pieces' texture error in every frame, as the refinement
+/// driver sees it. Marked: triangles above the tolerance whose longest edge is above
+/// [`RefineLimits::min_edge_texels`], and triangles crossed by a border whose longest edge is
+/// above [`RefineLimits::border_edge_texels`] (edge lengths in texels of the slide).
+struct Probing<'w, 'i, W, F: Fn(DVec3) -> Option<DVec2>> {
+    work: &'w mut W,
+    /// One per frame of the working mesh.
+    probes: Vec<ErrorProbe<'i, F>>,
+    /// [`probe_order`] of the frames.
+    order: Vec<usize>,
+    tolerance: f64,
+    limits: RefineLimits,
+}
+
+impl<W: Working, F: Fn(DVec3) -> Option<DVec2> + Sync> Refinable for Probing<'_, '_, W, F> {
+    type Measured = Probed;
+
+    fn limits(&self) -> &RefineLimits {
+        &self.limits
+    }
+
+    fn edge_length(&self, a: u32, b: u32) -> f64 {
+        self.work.length(a, b)
+    }
+
+    fn prepare(&mut self, triangles: &[[u32; 3]], stats: &mut BakeStats) {
+        self.work.prepare(triangles, stats);
+    }
+
+    /// Probes the frames in order; once over the tolerance in one, not the others when the
+    /// triangle is certain to be split this round.
+    fn measure(&self, t: [u32; 3], _root: u32, may_split: bool) -> Probed {
+        let stop = (may_split && self.longest_edge_length(t) > self.limits.min_edge_texels)
+            .then_some(self.tolerance);
+        let mut p = Probed::default();
+        probe_frames(&*self.work, t, &self.probes, &self.order, &mut p, stop);
+        p
+    }
+
+    fn above_tolerance(&self, p: &Probed) -> bool {
+        p.max_error > self.tolerance
+    }
+
+    fn marked(&self, t: [u32; 3], p: &Probed) -> bool {
+        let (over, crossed) = (self.above_tolerance(p), p.border);
+        if !over && !crossed {
+            return false;
+        }
+        let l = self.longest_edge_length(t);
+        (over && l > self.limits.min_edge_texels) || (crossed && l > self.limits.border_edge_texels)
+    }
+
+    fn add_midpoints(
+        &mut self,
+        edges: &[EdgeKey],
+        _triangles: &[[u32; 3]],
+        _roots: &[u32],
+        stats: &mut BakeStats,
+    ) -> Vec<u32> {
+        self.work.add_midpoints(edges, stats)
+    }
+
+    /// Only triangles certain to be split stop early, so the final ones are normally complete;
+    /// this finishes any that are not.
+    fn complete(&self, t: [u32; 3], _root: u32, mut p: Probed) -> Probed {
+        if p.frames_probed() < self.order.len() {
+            probe_frames(&*self.work, t, &self.probes, &self.order, &mut p, None);
+        }
+        p
+    }
+}
+
 /// Refines until every working triangle's pieces are within the tolerance in every frame (or a
 /// limit stops it). `inputs` has one entry per frame of the working mesh; refinement settings
-/// come from the first. A triangle is probed frame by frame in [`probe_order`] and, once over
-/// the tolerance in one frame, not in the others when it is certain to be split this round.
-fn refine_loop<W: Working>(
+/// come from the first.
+fn refine_working<W: Working>(
     work: &mut W,
-    mut tris: Vec<[u32; 3]>,
+    tris: Vec<[u32; 3]>,
     inputs: &[ProjectionInput],
     stats: &mut BakeStats,
 ) -> Refined {
@@ -273,81 +334,27 @@ fn refine_loop<W: Working>(
         .collect();
     debug_assert_eq!(probes.len(), work.frames());
     let order = probe_order(probes.len());
-    let mut cache: HashMap<[u32; 3], Probed> = HashMap::default();
-    loop {
-        work.prepare(&tris, stats);
-        let w: &W = work;
-        let len = |a: u32, b: u32| w.length(a, b);
-        let longest = |t: &[u32; 3]| edges(*t).iter().map(|e| len(e.0, e.1)).fold(0.0, f64::max);
-        // This round will split what is over the tolerance (and long enough) unless a limit
-        // ends refinement first.
-        let splits = settings.refine && stats.rounds < MAX_ROUNDS && tris.len() < MAX_TRIANGLES;
-        let todo: Vec<[u32; 3]> = tris
-            .iter()
-            .copied()
-            .filter(|t| !cache.contains_key(t))
-            .collect();
-        let made: Vec<([u32; 3], Probed)> = todo
-            .par_iter()
-            .map(|&t| {
-                let stop = (splits && longest(&t) > MIN_EDGE_TEXELS).then_some(settings.tolerance);
-                let mut p = Probed::default();
-                probe_frames(w, t, &probes, &order, &mut p, stop);
-                (t, p)
-            })
-            .collect();
-        cache.extend(made);
-        settings.progress.round(stats.rounds, tris.len());
-
-        let over: Vec<bool> = tris
-            .iter()
-            .map(|t| cache[t].max_error > settings.tolerance)
-            .collect();
-        let marked: Vec<bool> = tris
-            .iter()
-            .zip(&over)
-            .map(|(t, &over)| {
-                let crossed = cache[t].border;
-                if !over && !crossed {
-                    return false;
-                }
-                let l = longest(t);
-                (over && l > MIN_EDGE_TEXELS) || (crossed && l > BORDER_EDGE_TEXELS)
-            })
-            .collect();
-        if !splits || !marked.iter().any(|m| *m) {
-            stats.unconverged = over.iter().filter(|o| **o).count();
-            break;
-        }
-        stats.rounds += 1;
-        let mut split_edges: Vec<EdgeKey> = closure(&tris, &marked, &len).into_iter().collect();
-        split_edges.sort_unstable();
-        let ids = work.add_midpoints(&split_edges, stats);
-        let midpoints: HashMap<EdgeKey, u32> = split_edges.into_iter().zip(ids).collect();
-        let len = |a: u32, b: u32| work.length(a, b);
-        let (next, _) = split(&tris, &midpoints, &len);
-        let keep: HashSet<[u32; 3]> = next.iter().copied().collect();
-        cache.retain(|t, _| keep.contains(t));
-        tris = next;
-    }
-    let mut probed: Vec<Probed> = tris
-        .iter()
-        .map(|t| cache.remove(t).unwrap_or_default())
-        .collect();
-    // Only triangles certain to be split stop early, so the final ones are normally complete;
-    // finish any that are not.
-    probed
-        .par_iter_mut()
-        .zip(&tris)
-        .filter(|(p, _)| p.frames_probed() < order.len())
-        .for_each(|(p, t)| probe_frames(&*work, *t, &probes, &order, p, None));
-    let mut position = vec![0; order.len()];
-    for (k, &f) in order.iter().enumerate() {
+    let mut probing = Probing {
+        work,
+        probes,
+        order,
+        tolerance: settings.tolerance,
+        limits: RefineLimits::DEFAULT,
+    };
+    let refined = refine(
+        &mut probing,
+        tris,
+        settings.refine,
+        settings.progress,
+        stats,
+    );
+    let mut position = vec![0; probing.order.len()];
+    for (k, &f) in probing.order.iter().enumerate() {
         position[f] = k;
     }
     Refined {
-        tris,
-        probed,
+        tris: refined.triangles,
+        probed: refined.measured,
         position,
     }
 }

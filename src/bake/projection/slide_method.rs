@@ -15,7 +15,7 @@ use glam::DVec2;
 use rayon::prelude::*;
 
 use super::assemble::{Piece, VertexKey};
-use super::{ProjectionInput, Working, grid_triangles, refine_loop};
+use super::{ProjectionInput, Working, grid_triangles, refine_working};
 use crate::bake::error::UvVertex;
 use crate::bake::refine::{EdgeKey, edge_key, edges};
 use crate::bake::{BakeStats, BakedMesh};
@@ -383,7 +383,7 @@ pub fn bake_clip(inputs: &[ProjectionInput]) -> Vec<BakedMesh> {
         .collect();
     stats.rays += (work.verts.len() * inputs.len()) as u64;
     let tris = grid_triangles(nu, nv);
-    let refined = refine_loop(&mut work, tris, inputs, &mut stats);
+    let refined = refine_working(&mut work, tris, inputs, &mut stats);
     (0..inputs.len())
         .into_par_iter()
         .map(|f| {

@@ -16,7 +16,7 @@ use glam::{DVec2, DVec3};
 use rayon::prelude::*;
 
 use super::assemble::{Piece, VertexKey};
-use super::{ProjectionInput, SAME_POINT_RELATIVE, Working, refine_loop};
+use super::{ProjectionInput, SAME_POINT_RELATIVE, Working, refine_working};
 use crate::bake::clip::{RECTANGLE, beyond_slide, plane_crossing};
 use crate::bake::error::UvVertex;
 use crate::bake::refine::{EdgeKey, edge_key};
@@ -467,7 +467,7 @@ pub fn bake(input: &ProjectionInput) -> BakedMesh {
             lit: work.lit(at.point),
         })
         .collect();
-    let refined = refine_loop(
+    let refined = refine_working(
         &mut work,
         tess.triangles,
         std::slice::from_ref(input),

@@ -52,21 +52,14 @@ use rayon::prelude::*;
 use rustc_hash::{FxHashMap as HashMap, FxHashSet as HashSet};
 
 use super::error::{GRAZING_COSINE, SAMPLES, UvVertex, summarize};
-use super::refine::{EdgeKey, closure, edges, split};
+use super::refine::{EdgeKey, Refinable, RefineLimits, refine};
 use super::{BakeStats, BakedMesh};
 use crate::geom::SlideFrame;
+use crate::progress::Silent;
 use crate::surface::{PosedSurface, SurfaceParam, SurfacePoint, newton_pin};
 use mirror::{Chart, Mirror, MirrorPoint};
 use pieces::{Triangle, folded};
 
-/// Refinement stops splitting a working triangle whose pieces span less than this many texels.
-pub const MIN_EDGE_TEXELS: f64 = 0.25;
-/// Working triangles crossed by the validity border (where the reflection stops being real: the
-/// mirror's silhouette as the eye sees it, the picture's plane) are split until their pieces
-/// span at most this many texels, so the straight border pieces between exact border points stay
-/// close to it. (The picture's edges need no such rule: a border piece's chord off the true edge
-/// shows as texture error at its edge midpoint sample, which refinement already bounds.)
-pub const BORDER_EDGE_TEXELS: f64 = 8.0;
 /// Refinement stops splitting a working triangle whose longest edge is below this fraction of
 /// the mirror's size (a fold or a validity border that never gets small in texels).
 pub const MIN_EDGE_RELATIVE: f64 = 1e-7;
@@ -74,10 +67,6 @@ pub const MIN_EDGE_RELATIVE: f64 = 1e-7;
 /// that far off moves the exact UV by about this fraction of the picture times the map's
 /// magnification, far below the texel fractions measured.
 pub const SAMPLE_PIN_RELATIVE: f64 = 1e-10;
-/// Refinement rounds at most.
-pub const MAX_ROUNDS: u32 = 24;
-/// Refinement stops adding triangles past this many working triangles.
-pub const MAX_TRIANGLES: usize = 4_000_000;
 
 /// Everything a reflection bake needs at one instant.
 pub struct ReflectionInput<'a> {
@@ -247,10 +236,17 @@ impl Ctx<'_, '_> {
         e
     }
 
-    /// Clips working triangle `t` and measures its pieces' error. With `early`, sampling stops at
-    /// the first sample above the tolerance when the triangle will be split anyway (its pieces
-    /// are then `partial`: a lower bound of its error, re-measured in full if it is kept).
-    fn triangle(&self, verts: &[WorkVertex], t: [u32; 3], root: u32, early: bool) -> TriResult {
+    /// Clips working triangle `t` and measures its pieces' error. With `early: Some(min_span)`,
+    /// sampling stops at the first sample above the tolerance when the pieces span more than
+    /// `min_span` texels, so the triangle will be split anyway (its pieces are then `partial`: a
+    /// lower bound of its error, re-measured in full if it is kept).
+    fn triangle(
+        &self,
+        verts: &[WorkVertex],
+        t: [u32; 3],
+        root: u32,
+        early: Option<f64>,
+    ) -> TriResult {
         let chart = self.mirror.chart(root);
         let corners = t.map(|k| self.corner(chart, &verts[k as usize]));
         let fold = folded(&corners, t.map(|k| verts[k as usize].orient));
@@ -272,7 +268,7 @@ impl Ctx<'_, '_> {
                 r.uv_size = r.uv_size.max(d.length());
             }
         }
-        let will_split = early && r.uv_size > MIN_EDGE_TEXELS;
+        let will_split = early.is_some_and(|min_span| r.uv_size > min_span);
         'pieces: for piece in &clipped.pieces {
             for w in &SAMPLES {
                 match self.sample_error(chart, piece, w) {
@@ -349,18 +345,55 @@ pub fn bake_reflection(input: &ReflectionInput) -> BakedMesh {
         method: "reflection",
         ..BakeStats::default()
     };
-    let mirror = Mirror::new(input.mirror, input.resolution);
-    let mirrored_eye = mirror.planar.map(|(q, n)| {
-        let h = (input.eye - q).dot(n);
-        input.eye - n * (2.0 * h)
-    });
-    let ctx = Ctx {
-        input,
-        mirror,
-        mirrored_eye,
-        rays: AtomicU64::new(0),
-        pin_tolerance: SAMPLE_PIN_RELATIVE * input.mirror.scale(),
+    let ctx = Ctx::new(input);
+    let verts = starting_vertices(&ctx);
+    let tris = ctx.mirror.tess.triangles.clone();
+    let mut work = MirrorWork {
+        min_edge: MIN_EDGE_RELATIVE * ctx.mirror.scale,
+        ctx,
+        verts,
+        limits: RefineLimits::DEFAULT,
     };
+    let refined = refine(&mut work, tris, input.refine, &Silent, &mut stats);
+    let results: Vec<TriResult> = refined
+        .measured
+        .into_iter()
+        .filter(|r| !(r.fold && r.max_error > input.tolerance))
+        .collect();
+    stats.border_edges = results.iter().filter(|r| r.border).count();
+    stats.rays = work.ctx.rays.load(Ordering::Relaxed);
+    assemble(&results, input.reflectance, stats)
+}
+
+impl<'a, 'b> Ctx<'a, 'b> {
+    fn new(input: &'a ReflectionInput<'b>) -> Self {
+        let mirror = Mirror::new(input.mirror, input.resolution);
+        let mirrored_eye = mirror.planar.map(|(q, n)| {
+            let h = (input.eye - q).dot(n);
+            input.eye - n * (2.0 * h)
+        });
+        Ctx {
+            input,
+            mirror,
+            mirrored_eye,
+            rays: AtomicU64::new(0),
+            pin_tolerance: SAMPLE_PIN_RELATIVE * input.mirror.scale(),
+        }
+    }
+
+    /// The central-difference step for the map's orientation between points `a` and `b` in
+    /// `chart` ([`pieces::JACOBIAN_STEP_RELATIVE`] of their distance in the chart).
+    fn param_step(&self, chart: Chart, a: &SurfacePoint, b: &SurfacePoint) -> f64 {
+        pieces::JACOBIAN_STEP_RELATIVE
+            * (self.mirror.param_in(chart, a) - self.mirror.param_in(chart, b))
+                .length()
+                .max(f64::MIN_POSITIVE)
+    }
+}
+
+/// The working vertices of the mirror's own tessellation, each evaluated in the chart of the
+/// first triangle using it.
+fn starting_vertices(ctx: &Ctx) -> Vec<WorkVertex> {
     let mirror = &ctx.mirror;
     let tess = &mirror.tess;
     // Each root vertex in the chart of a triangle using it.
@@ -372,14 +405,7 @@ pub fn bake_reflection(input: &ReflectionInput) -> BakedMesh {
             }
         }
     }
-    let param_h = |chart: Chart, a: &SurfacePoint, b: &SurfacePoint| {
-        pieces::JACOBIAN_STEP_RELATIVE
-            * (mirror.param_in(chart, a) - mirror.param_in(chart, b))
-                .length()
-                .max(f64::MIN_POSITIVE)
-    };
-    let mut verts: Vec<WorkVertex> = tess
-        .vertices
+    tess.vertices
         .par_iter()
         .enumerate()
         .map(|(k, at)| {
@@ -400,7 +426,7 @@ pub fn bake_reflection(input: &ReflectionInput) -> BakedMesh {
                     WorkVertex {
                         at: *at,
                         orient: if real {
-                            ctx.orientation(chart, p, param_h(chart, at, other))
+                            ctx.orientation(chart, p, ctx.param_step(chart, at, other))
                         } else {
                             0.0
                         },
@@ -409,116 +435,112 @@ pub fn bake_reflection(input: &ReflectionInput) -> BakedMesh {
                 }
             }
         })
-        .collect();
-    let mut tris = tess.triangles.clone();
-    let mut roots: Vec<u32> = (0..tris.len() as u32).collect();
-    // per working triangle (aligned with `tris`): its result once computed
-    let mut cache: Vec<Option<TriResult>> = vec![None; tris.len()];
-    let min_edge = MIN_EDGE_RELATIVE * mirror.scale;
-    loop {
-        let todo: Vec<usize> = (0..tris.len()).filter(|&i| cache[i].is_none()).collect();
-        let made: Vec<TriResult> = todo
-            .par_iter()
-            .map(|&i| ctx.triangle(&verts, tris[i], roots[i], input.refine))
-            .collect();
-        for (i, r) in todo.into_iter().zip(made) {
-            cache[i] = Some(r);
-        }
-        let cache_ref: Vec<&TriResult> = cache
-            .iter()
-            .map(|r| r.as_ref().expect("computed"))
-            .collect();
-        let len =
-            |a: u32, b: u32| (verts[a as usize].at.point - verts[b as usize].at.point).length();
-        let longest = |t: &[u32; 3]| edges(*t).iter().map(|e| len(e.0, e.1)).fold(0.0, f64::max);
-        let over: Vec<bool> = cache_ref
-            .iter()
-            .map(|r| r.max_error > input.tolerance)
-            .collect();
-        let marked: Vec<bool> = tris
-            .iter()
-            .zip(&over)
-            .zip(&cache_ref)
-            .map(|((t, &over), r)| {
-                if r.pieces.is_empty() || longest(t) <= min_edge {
-                    return false;
-                }
-                ((over || r.fold) && r.uv_size > MIN_EDGE_TEXELS)
-                    || (r.valid_border && r.uv_size > BORDER_EDGE_TEXELS)
+        .collect()
+}
+
+/// The mirror's working mesh as the refinement driver sees it: its triangles, each evaluated in
+/// the chart of its root (the mirror triangle it descends from), measured by [`Ctx::triangle`].
+/// Edge lengths are the mirror's own. Marked, where a triangle has pieces and its longest edge
+/// is above `min_edge`: triangles above the tolerance or folded whose pieces span more than
+/// [`RefineLimits::min_edge_texels`], and triangles crossed by the validity border whose pieces
+/// span more than [`RefineLimits::border_edge_texels`]. (The picture's edges need no such rule:
+/// a border piece's chord off the true edge shows as texture error at its edge midpoint sample,
+/// which refinement already bounds.)
+struct MirrorWork<'a, 'b> {
+    ctx: Ctx<'a, 'b>,
+    verts: Vec<WorkVertex>,
+    /// [`MIN_EDGE_RELATIVE`] of the mirror's size.
+    min_edge: f64,
+    limits: RefineLimits,
+}
+
+impl MirrorWork<'_, '_> {
+    /// The midpoint of working edge `e` in `chart`: halfway in the chart's parameters (halfway
+    /// along the chord where the chart has no point there).
+    fn midpoint(&self, chart: Chart, e: EdgeKey) -> WorkVertex {
+        let (a, b) = (&self.verts[e.0 as usize].at, &self.verts[e.1 as usize].at);
+        let mirror = &self.ctx.mirror;
+        let p = (mirror.param_in(chart, a) + mirror.param_in(chart, b)) * 0.5;
+        self.ctx
+            .vertex(chart, p, self.ctx.param_step(chart, a, b))
+            .unwrap_or(WorkVertex {
+                at: SurfacePoint {
+                    point: (a.point + b.point) * 0.5,
+                    ..*a
+                },
+                orient: 0.0,
+                eval: None,
             })
-            .collect();
-        if !input.refine
-            || stats.rounds >= MAX_ROUNDS
-            || tris.len() >= MAX_TRIANGLES
-            || !marked.iter().any(|m| *m)
-        {
-            stats.unconverged = over.iter().filter(|o| **o).count();
-            break;
+    }
+}
+
+impl Refinable for MirrorWork<'_, '_> {
+    type Measured = TriResult;
+
+    fn limits(&self) -> &RefineLimits {
+        &self.limits
+    }
+
+    fn edge_length(&self, a: u32, b: u32) -> f64 {
+        (self.verts[a as usize].at.point - self.verts[b as usize].at.point).length()
+    }
+
+    /// Sampling stops early whenever refinement is on (see [`Ctx::triangle`]);
+    /// [`Refinable::complete`] measures in full what is kept.
+    fn measure(&self, t: [u32; 3], root: u32, _may_split: bool) -> TriResult {
+        let early = self.ctx.input.refine.then_some(self.limits.min_edge_texels);
+        self.ctx.triangle(&self.verts, t, root, early)
+    }
+
+    fn above_tolerance(&self, r: &TriResult) -> bool {
+        r.max_error > self.ctx.input.tolerance
+    }
+
+    fn marked(&self, t: [u32; 3], r: &TriResult) -> bool {
+        if r.pieces.is_empty() || self.longest_edge_length(t) <= self.min_edge {
+            return false;
         }
-        stats.rounds += 1;
-        let mut split_edges: Vec<EdgeKey> = closure(&tris, &marked, &len).into_iter().collect();
-        split_edges.sort_unstable();
-        // each split edge in the chart of a triangle that has it
-        let wanted: HashSet<EdgeKey> = split_edges.iter().copied().collect();
+        ((self.above_tolerance(r) || r.fold) && r.uv_size > self.limits.min_edge_texels)
+            || (r.valid_border && r.uv_size > self.limits.border_edge_texels)
+    }
+
+    /// Each split edge is evaluated in the chart of the first triangle that has it.
+    fn add_midpoints(
+        &mut self,
+        edges: &[EdgeKey],
+        triangles: &[[u32; 3]],
+        roots: &[u32],
+        _stats: &mut BakeStats,
+    ) -> Vec<u32> {
+        let wanted: HashSet<EdgeKey> = edges.iter().copied().collect();
         let mut edge_root: HashMap<EdgeKey, u32> = HashMap::default();
-        for (t, r) in tris.iter().zip(&roots) {
-            for e in edges(*t) {
+        for (t, r) in triangles.iter().zip(roots) {
+            for e in super::refine::edges(*t) {
                 if wanted.contains(&e) {
                     edge_root.entry(e).or_insert(*r);
                 }
             }
         }
-        let mids: Vec<WorkVertex> = split_edges
+        let mids: Vec<WorkVertex> = edges
             .par_iter()
-            .map(|e| {
-                let chart = mirror.chart(edge_root[e]);
-                let (a, b) = (&verts[e.0 as usize].at, &verts[e.1 as usize].at);
-                let p = (mirror.param_in(chart, a) + mirror.param_in(chart, b)) * 0.5;
-                ctx.vertex(chart, p, param_h(chart, a, b))
-                    .unwrap_or(WorkVertex {
-                        at: SurfacePoint {
-                            point: (a.point + b.point) * 0.5,
-                            ..*a
-                        },
-                        orient: 0.0,
-                        eval: None,
-                    })
+            .map(|e| self.midpoint(self.ctx.mirror.chart(edge_root[e]), *e))
+            .collect();
+        mids.into_iter()
+            .map(|m| {
+                self.verts.push(m);
+                self.verts.len() as u32 - 1
             })
-            .collect();
-        let mut midpoints: HashMap<EdgeKey, u32> = HashMap::default();
-        for (e, m) in split_edges.into_iter().zip(mids) {
-            verts.push(m);
-            midpoints.insert(e, verts.len() as u32 - 1);
-        }
-        let len =
-            |a: u32, b: u32| (verts[a as usize].at.point - verts[b as usize].at.point).length();
-        let (next, parent) = split(&tris, &midpoints, &len);
-        roots = parent.iter().map(|&p| roots[p]).collect();
-        // a triangle that was not split keeps its result
-        cache = next
-            .iter()
-            .zip(&parent)
-            .map(|(t, &p)| if *t == tris[p] { cache[p].take() } else { None })
-            .collect();
-        tris = next;
+            .collect()
     }
-    // kept triangles whose sampling stopped early are measured in full
-    let results: Vec<TriResult> = tris
-        .par_iter()
-        .zip(&roots)
-        .zip(cache.par_iter_mut())
-        .filter_map(|((t, &root), r)| match r.take() {
-            Some(r) if r.partial => Some(ctx.triangle(&verts, *t, root, false)),
-            other => other,
-        })
-        .collect();
-    let results: Vec<TriResult> = results
-        .into_iter()
-        .filter(|r| !(r.fold && r.max_error > input.tolerance))
-        .collect();
-    stats.border_edges = results.iter().filter(|r| r.border).count();
-    stats.rays = ctx.rays.load(Ordering::Relaxed);
-    assemble(&results, input.reflectance, stats)
+
+    /// Kept triangles whose sampling stopped early are measured in full.
+    fn complete(&self, t: [u32; 3], root: u32, r: TriResult) -> TriResult {
+        if r.partial {
+            self.ctx.triangle(&self.verts, t, root, None)
+        } else {
+            r
+        }
+    }
 }
 
 /// Bakes one reflection over the frames of a clip, the frames in parallel.
