@@ -209,6 +209,10 @@ enum Seen {
     Shown,
 }
 
+/// A placement of a triangle in one frame: its corners `A₂, B₂, C₂`, its largest sample error,
+/// the sample errors and the samples that fell back.
+type Candidate = ([DVec3; 3], f64, [f64; 7], u32);
+
 /// A working triangle in one frame.
 #[derive(Clone, Copy, Debug)]
 struct Placed {
@@ -391,16 +395,8 @@ impl Frame<'_, '_> {
         });
         let mut partly = false;
         if check_break {
-            let chord = (at[0].point - at[1].point)
-                .length()
-                .max((at[1].point - at[2].point).length())
-                .max((at[2].point - at[0].point).length());
-            let centroid = (uvs[0] + uvs[1] + uvs[2]) / 3.0;
             rays += 1;
-            match self.lamp_point(centroid, None) {
-                Some(h) if (h.point - guesses[3].point).length() <= CONTINUITY_RATIO * chord => {}
-                _ => partly = true,
-            }
+            partly = self.spans_break(&at, &uvs, &guesses[3]);
         }
         let mut seen = c.iter().filter(|c| c.visible).count();
         for g in &guesses {
@@ -416,6 +412,40 @@ impl Frame<'_, '_> {
                 ..Placed::hidden(rays)
             };
         }
+        self.place_seen(&at, &uvs, &guesses, prev, rays)
+    }
+
+    /// Whether the lamp's ray through the slide centroid of a triangle (corners `at`, slide UVs
+    /// `uvs`) lands farther than [`CONTINUITY_RATIO`] of its longest chord from `blended`, the
+    /// surface point blended at the centroid: the triangle spans a break (module docs).
+    fn spans_break(
+        &self,
+        at: &[SurfacePoint; 3],
+        uvs: &[DVec2; 3],
+        blended: &SurfacePoint,
+    ) -> bool {
+        let chord = (at[0].point - at[1].point)
+            .length()
+            .max((at[1].point - at[2].point).length())
+            .max((at[2].point - at[0].point).length());
+        let centroid = (uvs[0] + uvs[1] + uvs[2]) / 3.0;
+        !matches!(
+            self.lamp_point(centroid, None),
+            Some(h) if (h.point - blended.point).length() <= CONTINUITY_RATIO * chord
+        )
+    }
+
+    /// Places a triangle the eye sees whole (surface corners `at`, slide UVs `uvs`, `guesses` the
+    /// surface points blended at the samples): the P3P placement chosen as the module docs say,
+    /// else the fallback. `rays` counts the rays cast for it so far.
+    fn place_seen(
+        &self,
+        at: &[SurfacePoint; 3],
+        uvs: &[DVec2; 3],
+        guesses: &[SurfacePoint; 7],
+        prev: Option<&[DVec3; 3]>,
+        mut rays: u32,
+    ) -> Placed {
         let frame = &self.projection().frame;
         let slide = uvs.map(|uv| frame.point_at(uv));
         let sides = [
@@ -426,8 +456,7 @@ impl Frame<'_, '_> {
         let dirs = at.map(|a| a.point - self.eye);
         let units = dirs.map(|d| d.normalize_or_zero());
         let sols = self.solve(&dirs, sides);
-        let mut best: Option<([DVec3; 3], f64, [f64; 7], u32)> = None;
-        let mut options: Vec<([DVec3; 3], f64, [f64; 7], u32)> = Vec::with_capacity(4);
+        let mut options: Vec<Candidate> = Vec::with_capacity(4);
         for s in sols.iter() {
             let corners = [
                 self.eye + units[0] * s.x,
@@ -437,12 +466,49 @@ impl Frame<'_, '_> {
             if !corners.iter().all(|p| p.is_finite()) {
                 continue;
             }
-            let mut buf = [0.0; 7];
             rays += SAMPLES.len() as u32;
-            let (e, fb) = self.measure(&corners, &uvs, &at, &guesses, &mut buf);
-            options.push((corners, e, buf, fb));
+            options.push(self.candidate(corners, uvs, at, guesses));
         }
-        for o in &options {
+        let best = self.choose(&options, prev);
+        let fallback = best.is_none();
+        let chosen = best.or_else(|| {
+            let corners = self.scaled_surface_triangle(at, &units, &dirs, sides)?;
+            rays += SAMPLES.len() as u32;
+            Some(self.candidate(corners, uvs, at, guesses))
+        });
+        match chosen {
+            None => Placed::hidden(rays),
+            Some((corners, max_error, samples, error_fallbacks)) => Placed {
+                seen: Seen::Shown,
+                corners,
+                surface: *at,
+                fallback,
+                max_error,
+                samples,
+                error_fallbacks,
+                rays,
+            },
+        }
+    }
+
+    /// A placement `corners` with its measured error ([`Frame::measure`]).
+    fn candidate(
+        &self,
+        corners: [DVec3; 3],
+        uvs: &[DVec2; 3],
+        at: &[SurfacePoint; 3],
+        guesses: &[SurfacePoint; 7],
+    ) -> Candidate {
+        let mut buf = [0.0; 7];
+        let (e, fb) = self.measure(&corners, uvs, at, guesses, &mut buf);
+        (corners, e, buf, fb)
+    }
+
+    /// The P3P placement to take (module docs, "Choice, fallback"): the lowest error, or in a
+    /// clip, among those within `max(tolerance, lowest error)`, the nearest to `prev`.
+    fn choose(&self, options: &[Candidate], prev: Option<&[DVec3; 3]>) -> Option<Candidate> {
+        let mut best: Option<Candidate> = None;
+        for o in options {
             if best.as_ref().is_none_or(|b| o.1 < b.1) {
                 best = Some(*o);
             }
@@ -457,40 +523,30 @@ impl Frame<'_, '_> {
                 .copied()
                 .or(best);
         }
-        let fallback = best.is_none();
-        let chosen = best.or_else(|| {
-            // The surface triangle scaled from E to the slide triangle's size (module docs).
-            let s2: f64 = sides.iter().map(|s| s * s).sum();
-            let q2 = (at[0].point - at[1].point).length_squared()
-                + (at[1].point - at[2].point).length_squared()
-                + (at[2].point - at[0].point).length_squared();
-            let k = (s2 / q2).sqrt();
-            if !(k.is_finite() && k > 0.0) {
-                return None;
-            }
-            let depths = nearest_depths(&units, sides, dirs.map(|d| d.length() * k));
-            let corners = [0, 1, 2].map(|i| self.eye + units[i] * depths[i]);
-            if !corners.iter().all(|p| p.is_finite()) {
-                return None;
-            }
-            let mut buf = [0.0; 7];
-            rays += SAMPLES.len() as u32;
-            let (e, fb) = self.measure(&corners, &uvs, &at, &guesses, &mut buf);
-            Some((corners, e, buf, fb))
-        });
-        match chosen {
-            None => Placed::hidden(rays),
-            Some((corners, max_error, samples, error_fallbacks)) => Placed {
-                seen: Seen::Shown,
-                corners,
-                surface: at,
-                fallback,
-                max_error,
-                samples,
-                error_fallbacks,
-                rays,
-            },
+        best
+    }
+
+    /// The fallback's corners: the surface triangle scaled from E to the slide triangle's size,
+    /// then brought nearer to congruent by [`nearest_depths`] (module docs); `None` where that
+    /// is degenerate.
+    fn scaled_surface_triangle(
+        &self,
+        at: &[SurfacePoint; 3],
+        units: &[DVec3; 3],
+        dirs: &[DVec3; 3],
+        sides: [f64; 3],
+    ) -> Option<[DVec3; 3]> {
+        let s2: f64 = sides.iter().map(|s| s * s).sum();
+        let q2 = (at[0].point - at[1].point).length_squared()
+            + (at[1].point - at[2].point).length_squared()
+            + (at[2].point - at[0].point).length_squared();
+        let k = (s2 / q2).sqrt();
+        if !(k.is_finite() && k > 0.0) {
+            return None;
         }
+        let depths = nearest_depths(units, sides, dirs.map(|d| d.length() * k));
+        let corners = [0, 1, 2].map(|i| self.eye + units[i] * depths[i]);
+        corners.iter().all(|p| p.is_finite()).then_some(corners)
     }
 }
 
