@@ -453,3 +453,230 @@ mod tests {
         }
     }
 }
+
+/// The driver on a synthetic mesh: a square grid whose "error" is a triangle's size weighted
+/// towards one spot, so refinement gathers there over several rounds.
+#[cfg(test)]
+mod driver_tests {
+    use std::sync::Mutex;
+
+    use super::*;
+    use crate::progress::Silent;
+    use glam::DVec2;
+
+    /// What the synthetic bake measures of a triangle.
+    #[derive(Clone, Copy, Debug)]
+    struct Spot {
+        error: f64,
+        may_split: bool,
+        complete: bool,
+    }
+
+    struct SpotMesh {
+        pts: Vec<DVec2>,
+        spot: DVec2,
+        tolerance: f64,
+        limits: RefineLimits,
+        /// Every triangle measured, in any order.
+        measured: Mutex<Vec<[u32; 3]>>,
+    }
+
+    impl Refinable for SpotMesh {
+        type Measured = Spot;
+
+        fn limits(&self) -> &RefineLimits {
+            &self.limits
+        }
+
+        fn edge_length(&self, a: u32, b: u32) -> f64 {
+            (self.pts[a as usize] - self.pts[b as usize]).length()
+        }
+
+        fn measure(&self, t: [u32; 3], _root: u32, may_split: bool) -> Spot {
+            self.measured.lock().unwrap().push(t);
+            let c = t.iter().map(|&k| self.pts[k as usize]).sum::<DVec2>() / 3.0;
+            let weight = 1.0 / (1.0 + 4.0 * (c - self.spot).length_squared());
+            Spot {
+                error: self.longest_edge_length(t) * weight,
+                may_split,
+                complete: false,
+            }
+        }
+
+        fn above_tolerance(&self, m: &Spot) -> bool {
+            m.error > self.tolerance
+        }
+
+        fn marked(&self, t: [u32; 3], m: &Spot) -> bool {
+            self.above_tolerance(m) && self.longest_edge_length(t) > self.limits.min_edge_texels
+        }
+
+        fn add_midpoints(
+            &mut self,
+            edges: &[EdgeKey],
+            triangles: &[[u32; 3]],
+            roots: &[u32],
+            _stats: &mut BakeStats,
+        ) -> Vec<u32> {
+            assert!(edges.windows(2).all(|w| w[0] < w[1]), "edges sorted");
+            assert_eq!(triangles.len(), roots.len());
+            edges
+                .iter()
+                .map(|e| {
+                    let m = (self.pts[e.0 as usize] + self.pts[e.1 as usize]) * 0.5;
+                    self.pts.push(m);
+                    self.pts.len() as u32 - 1
+                })
+                .collect()
+        }
+
+        fn complete(&self, _t: [u32; 3], _root: u32, m: Spot) -> Spot {
+            Spot {
+                complete: true,
+                ..m
+            }
+        }
+    }
+
+    /// An `n x n` square of unit cells, two triangles each, counter-clockwise.
+    fn square(n: u32, limits: RefineLimits) -> (SpotMesh, Vec<[u32; 3]>) {
+        let pts: Vec<DVec2> = (0..=n)
+            .flat_map(|j| (0..=n).map(move |i| DVec2::new(i as f64, j as f64)))
+            .collect();
+        let id = |i: u32, j: u32| j * (n + 1) + i;
+        let tris = (0..n)
+            .flat_map(|j| (0..n).map(move |i| (i, j)))
+            .flat_map(|(i, j)| {
+                [
+                    [id(i, j), id(i + 1, j), id(i + 1, j + 1)],
+                    [id(i, j), id(i + 1, j + 1), id(i, j + 1)],
+                ]
+            })
+            .collect();
+        let mesh = SpotMesh {
+            pts,
+            spot: DVec2::new(n as f64 * 0.3, n as f64 * 0.6),
+            tolerance: 0.1,
+            limits,
+            measured: Mutex::new(Vec::new()),
+        };
+        (mesh, tris)
+    }
+
+    fn area(pts: &[DVec2], t: [u32; 3]) -> f64 {
+        let [a, b, c] = t.map(|k| pts[k as usize]);
+        0.5 * (b - a).perp_dot(c - a)
+    }
+
+    /// Directed edges seen once each; an edge without its reverse lies on the square's boundary
+    /// (a T-junction inside would leave an unpaired edge off it).
+    fn assert_no_t_junctions(pts: &[DVec2], tris: &[[u32; 3]], n: f64) {
+        let mut directed: HashSet<(u32, u32)> = HashSet::default();
+        for t in tris {
+            for k in 0..3 {
+                assert!(directed.insert((t[k], t[(k + 1) % 3])), "edge used twice");
+            }
+        }
+        for &(a, b) in &directed {
+            if !directed.contains(&(b, a)) {
+                let (p, q) = (pts[a as usize], pts[b as usize]);
+                let on_side = |x: f64, y: f64| (x == 0.0 && y == 0.0) || (x == n && y == n);
+                assert!(
+                    on_side(p.x, q.x) || on_side(p.y, q.y),
+                    "unpaired edge {p} - {q} inside the square: a T-junction"
+                );
+            }
+        }
+    }
+
+    #[test]
+    fn driver_refines_to_the_tolerance_conforming_measuring_each_triangle_once() {
+        let n = 6;
+        let (mut mesh, start) = square(n, RefineLimits::DEFAULT);
+        let mut stats = BakeStats::default();
+        let refined = refine(&mut mesh, start.clone(), true, &Silent, &mut stats);
+        assert!(
+            stats.rounds >= 3,
+            "refinement should take several rounds, took {}",
+            stats.rounds
+        );
+        assert!(stats.rounds < RefineLimits::DEFAULT.max_rounds);
+        // it stopped because nothing was marked
+        for (t, m) in refined.triangles.iter().zip(&refined.measured) {
+            assert!(!mesh.marked(*t, m), "{t:?} still marked: {m:?}");
+            assert!(m.complete, "complete() not applied to {t:?}");
+        }
+        assert_eq!(
+            stats.unconverged,
+            refined
+                .measured
+                .iter()
+                .filter(|m| mesh.above_tolerance(m))
+                .count()
+        );
+        assert_no_t_junctions(&mesh.pts, &refined.triangles, n as f64);
+        // each triangle measured once, and every final one measured
+        let measured = mesh.measured.lock().unwrap().clone();
+        let once: HashSet<[u32; 3]> = measured.iter().copied().collect();
+        assert_eq!(once.len(), measured.len(), "a triangle was measured twice");
+        assert!(refined.triangles.iter().all(|t| once.contains(t)));
+        // each final triangle lies in its root, and the roots' areas are kept
+        let mut root_area = vec![0.0; start.len()];
+        for (t, &r) in refined.triangles.iter().zip(&refined.roots) {
+            let a = area(&mesh.pts, *t);
+            assert!(a > 0.0, "orientation flipped");
+            root_area[r as usize] += a;
+            let c = t.iter().map(|&k| mesh.pts[k as usize]).sum::<DVec2>() / 3.0;
+            let [p, q, s] = start[r as usize].map(|k| mesh.pts[k as usize]);
+            let inside = [(p, q), (q, s), (s, p)]
+                .iter()
+                .all(|(u, v)| (*v - *u).perp_dot(c - *u) > 0.0);
+            assert!(inside, "{t:?} not inside its root {r}");
+        }
+        for (r, a) in root_area.iter().enumerate() {
+            assert!((a - 0.5).abs() < 1e-12, "root {r}: area {a}");
+        }
+    }
+
+    #[test]
+    fn driver_stops_at_each_limit_and_counts_what_is_left() {
+        let tiny = RefineLimits {
+            max_rounds: 2,
+            ..RefineLimits::DEFAULT
+        };
+        let (mut mesh, start) = square(6, tiny);
+        let mut stats = BakeStats::default();
+        let refined = refine(&mut mesh, start.clone(), true, &Silent, &mut stats);
+        assert_eq!(stats.rounds, 2);
+        let left = refined
+            .measured
+            .iter()
+            .filter(|m| mesh.above_tolerance(m))
+            .count();
+        assert!(left > 0, "two rounds should not reach the tolerance");
+        assert_eq!(stats.unconverged, left);
+        // the round after the last split may not split: its new triangles were told so
+        assert!(refined.measured.iter().any(|m| !m.may_split));
+
+        let few = RefineLimits {
+            max_triangles: start.len() + 1,
+            ..RefineLimits::DEFAULT
+        };
+        let (mut mesh, start) = square(6, few);
+        let mut stats = BakeStats::default();
+        let refined = refine(&mut mesh, start.clone(), true, &Silent, &mut stats);
+        assert_eq!(
+            stats.rounds, 1,
+            "one round from under the budget, then over it"
+        );
+        assert!(refined.triangles.len() > few.max_triangles);
+
+        let (mut mesh, start) = square(6, RefineLimits::DEFAULT);
+        let mut stats = BakeStats::default();
+        let refined = refine(&mut mesh, start.clone(), false, &Silent, &mut stats);
+        assert_eq!(stats.rounds, 0);
+        assert_eq!(refined.triangles, start);
+        assert!(refined.measured.iter().all(|m| !m.may_split));
+        assert_eq!(mesh.measured.lock().unwrap().len(), start.len());
+    }
+}
