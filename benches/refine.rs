@@ -3,6 +3,10 @@
 //!
 //! - `refine/closure_split_128x128`: one round of [`closure`] + [`split`] on a 128 x 128 grid
 //!   (32768 triangles) with a fixed-seed 30 % of them marked.
+//! - `refine/driver_spot_128x128`: the refinement driver ([`refine`]) run to convergence on a
+//!   128 x 128 grid whose error is a triangle's size weighted towards one spot, with a measure
+//!   that costs next to nothing: what the driver's own bookkeeping (per-triangle results,
+//!   closure, midpoints, split) costs a bake.
 //! - `refine/demo_slide_refined` against `refine/demo_slide_unrefined`: the demo's projection
 //!   bake with refinement to 0.5 texels and with none (the grid as it starts).
 //!
@@ -14,8 +18,10 @@ use std::time::Duration;
 use criterion::{Criterion, criterion_group, criterion_main};
 use glam::DVec2;
 use rustc_hash::FxHashMap;
+use slidecast::bake::BakeStats;
 use slidecast::bake::projection::bake_projection;
-use slidecast::bake::refine::{EdgeKey, closure, split};
+use slidecast::bake::refine::{EdgeKey, Refinable, RefineLimits, closure, refine, split};
+use slidecast::progress::Silent;
 use slidecast::run::{BakeOptions, load, projection_input};
 
 fn grid(n: u32) -> (Vec<DVec2>, Vec<[u32; 3]>) {
@@ -36,7 +42,69 @@ fn grid(n: u32) -> (Vec<DVec2>, Vec<[u32; 3]>) {
     (pts, tris)
 }
 
-fn refine(c: &mut Criterion) {
+/// A grid whose error is a triangle's longest edge weighted by `1 / (1 + 0.01 d²)`, `d` the
+/// centroid's distance to one spot, refined to 0.25 (from 32 768 to 53 512 triangles in 5
+/// rounds).
+struct Spot {
+    pts: Vec<DVec2>,
+    spot: DVec2,
+    limits: RefineLimits,
+}
+
+impl Refinable for Spot {
+    type Measured = f64;
+
+    fn limits(&self) -> &RefineLimits {
+        &self.limits
+    }
+
+    fn edge_length(&self, a: u32, b: u32) -> f64 {
+        (self.pts[a as usize] - self.pts[b as usize]).length()
+    }
+
+    fn measure(&self, t: [u32; 3], _root: u32, _may_split: bool) -> f64 {
+        let c = t.iter().map(|&k| self.pts[k as usize]).sum::<DVec2>() / 3.0;
+        self.longest_edge_length(t) / (1.0 + 0.01 * (c - self.spot).length_squared())
+    }
+
+    fn above_tolerance(&self, error: &f64) -> bool {
+        *error > 0.25
+    }
+
+    fn marked(&self, _t: [u32; 3], error: &f64) -> bool {
+        self.above_tolerance(error)
+    }
+
+    fn add_midpoints(
+        &mut self,
+        edges: &[EdgeKey],
+        _triangles: &[[u32; 3]],
+        _roots: &[u32],
+        _stats: &mut BakeStats,
+    ) -> Vec<u32> {
+        edges
+            .iter()
+            .map(|e| {
+                self.pts
+                    .push((self.pts[e.0 as usize] + self.pts[e.1 as usize]) * 0.5);
+                self.pts.len() as u32 - 1
+            })
+            .collect()
+    }
+}
+
+fn spot_driver(pts: &[DVec2], tris: &[[u32; 3]]) -> (usize, u32) {
+    let mut spot = Spot {
+        pts: pts.to_vec(),
+        spot: DVec2::new(40.0, 80.0),
+        limits: RefineLimits::DEFAULT,
+    };
+    let mut stats = BakeStats::default();
+    let refined = refine(&mut spot, tris.to_vec(), true, &Silent, &mut stats);
+    (refined.triangles.len(), stats.rounds)
+}
+
+fn refine_benches(c: &mut Criterion) {
     let (pts, tris) = grid(128);
     let mut seed = 0x9e37_79b9_7f4a_7c15u64;
     let marked: Vec<bool> = tris
@@ -69,6 +137,12 @@ fn refine(c: &mut Criterion) {
         })
     });
 
+    let (triangles, rounds) = spot_driver(&pts, &tris);
+    eprintln!("driver_spot_128x128: {triangles} triangles after {rounds} rounds");
+    group.bench_function("driver_spot_128x128", |b| {
+        b.iter(|| black_box(spot_driver(&pts, &tris)))
+    });
+
     // The demo's first frame as a still (the 120-frame clip is measured by `slidecast bake`,
     // README "Animation: the 120-frame demo").
     let mut scene = load(None).expect("built-in demo");
@@ -93,5 +167,5 @@ fn refine(c: &mut Criterion) {
     group.finish();
 }
 
-criterion_group!(benches, refine);
+criterion_group!(benches, refine_benches);
 criterion_main!(benches);
