@@ -95,6 +95,26 @@ pub fn plane_crossing(frame: &SlideFrame, light: DVec3, p: DVec3, q: DVec3) -> O
     l.is_finite().then_some(l.clamp(0.0, 1.0))
 }
 
+/// Clip and border points land on the rectangle's edges up to rounding in their pinning; UVs
+/// within this of an edge are put exactly on it (and all into the rectangle), far below the 1e-9
+/// of the slide's or picture's size the UVs are exact to.
+pub const UV_SNAP: f64 = 1e-10;
+
+/// Clamps `uv` into the unit rectangle and snaps coordinates within [`UV_SNAP`] of an edge onto it.
+pub fn snap_to_rectangle(uv: DVec2) -> DVec2 {
+    let snap = |c: f64| {
+        let c = c.clamp(0.0, 1.0);
+        if c < UV_SNAP {
+            0.0
+        } else if c > 1.0 - UV_SNAP {
+            1.0
+        } else {
+            c
+        }
+    };
+    DVec2::new(snap(uv.x), snap(uv.y))
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -126,24 +146,4 @@ mod tests {
             assert!((uv[line.axis] - line.value).abs() < 1e-13, "{line:?}: {uv}");
         }
     }
-}
-
-/// Clip and border points land on the rectangle's edges up to rounding in their pinning; UVs
-/// within this of an edge are put exactly on it (and all into the rectangle), far below the 1e-9
-/// of the slide's or picture's size the UVs are exact to.
-pub const UV_SNAP: f64 = 1e-10;
-
-/// Clamps `uv` into the unit rectangle and snaps coordinates within [`UV_SNAP`] of an edge onto it.
-pub fn snap_to_rectangle(uv: DVec2) -> DVec2 {
-    let snap = |c: f64| {
-        let c = c.clamp(0.0, 1.0);
-        if c < UV_SNAP {
-            0.0
-        } else if c > 1.0 - UV_SNAP {
-            1.0
-        } else {
-            c
-        }
-    };
-    DVec2::new(snap(uv.x), snap(uv.y))
 }
