@@ -12,6 +12,7 @@ use std::time::Duration;
 
 use criterion::{Criterion, Throughput, criterion_group, criterion_main};
 use glam::DVec3;
+use slidecast::math::rng::SplitMix64;
 use slidecast::surface::bvh::MeshBvh;
 use slidecast::surface::mesh_io::{TriangleMesh, load_mesh};
 
@@ -40,18 +41,6 @@ fn height_field(n: usize) -> TriangleMesh {
     m
 }
 
-/// splitmix64 in [0, 1).
-struct Rng(u64);
-impl Rng {
-    fn f(&mut self) -> f64 {
-        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
-        let mut z = self.0;
-        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-        ((z ^ (z >> 31)) >> 11) as f64 / (1u64 << 53) as f64
-    }
-}
-
 /// A light and `RAYS` directions from it to points of the true surface.
 struct Workload {
     name: &'static str,
@@ -61,14 +50,14 @@ struct Workload {
 }
 
 fn workloads() -> Vec<Workload> {
-    let mut rng = Rng(7);
+    let mut rng = SplitMix64::new(7);
     let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("meshes");
     let mut out = Vec::new();
 
     let light = DVec3::new(0.3, -0.2, 3.0);
     let dirs = (0..RAYS)
         .map(|_| {
-            let (x, y) = (2.0 * rng.f() - 1.0, 2.0 * rng.f() - 1.0);
+            let (x, y) = (2.0 * rng.unit() - 1.0, 2.0 * rng.unit() - 1.0);
             DVec3::new(x, y, wave(x, y)) - light
         })
         .collect();
@@ -83,8 +72,8 @@ fn workloads() -> Vec<Workload> {
     let light = DVec3::new(0.0, 0.0, 1.6);
     let dirs = (0..RAYS)
         .map(|_| {
-            let phi = (60.0 + 60.0 * rng.f()).to_radians();
-            DVec3::new(4.0 * phi.cos(), 4.0 * phi.sin(), 0.5 + 2.25 * rng.f()) - light
+            let phi = (60.0 + 60.0 * rng.unit()).to_radians();
+            DVec3::new(4.0 * phi.cos(), 4.0 * phi.sin(), 0.5 + 2.25 * rng.unit()) - light
         })
         .collect();
     let mesh = load_mesh(&root.join("screen.obj")).expect("meshes/screen.obj");
@@ -98,7 +87,7 @@ fn workloads() -> Vec<Workload> {
     let light = DVec3::new(0.2, 0.1, 3.0);
     let dirs = (0..RAYS)
         .map(|_| {
-            let (a, z) = (std::f64::consts::TAU * rng.f(), rng.f());
+            let (a, z) = (std::f64::consts::TAU * rng.unit(), rng.unit());
             let r = (1.0 - z * z).sqrt();
             // Inside the inscribed mesh, so that every ray hits.
             0.9 * DVec3::new(r * a.cos(), r * a.sin(), z) - light

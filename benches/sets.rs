@@ -1,40 +1,26 @@
-//! Input sets shared by `benches/quartic.rs` and `examples/count.rs`.
+//! Input sets shared by `benches/quartic.rs`, `examples/count.rs` and `tests/quartic_stress.rs`
+//! (which checks the solvers' accuracy on the same random-coefficient set that the bench times).
 #![allow(dead_code)]
 
+// The fixed-seed draws of the tests (`SplitMix64`, `log_uniform`).
+#[path = "../tests/common/draw.rs"]
+mod draw;
+
+use draw::{SplitMix64, log_uniform};
+
 pub const SET_LEN: usize = 4096;
+/// Seed of the random-coefficient set (the first `SET_LEN` of the stress test's 10^6).
 pub const RANDOM_SET_SEED: u64 = 0x5EED_0001;
 pub const RAY_SET_SEED: u64 = 0x5EED_0004;
 
-pub struct Rng(pub u64);
-impl Rng {
-    pub fn next_u64(&mut self) -> u64 {
-        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
-        let mut z = self.0;
-        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-        z ^ (z >> 31)
-    }
-    pub fn unit(&mut self) -> f64 {
-        (self.next_u64() >> 11) as f64 * (1.0 / 9_007_199_254_740_992.0)
-    }
-    pub fn range(&mut self, lo: f64, hi: f64) -> f64 {
-        lo + (hi - lo) * self.unit()
-    }
-    pub fn sign(&mut self) -> f64 {
-        if self.next_u64() & 1 == 0 { 1.0 } else { -1.0 }
-    }
-    pub fn log_uniform(&mut self, lo_exp: f64, hi_exp: f64) -> f64 {
-        self.sign() * 10f64.powf(self.range(lo_exp, hi_exp))
-    }
-}
-
-/// Identical to `random_coeff_quartic` in `tests/quartic_stress.rs`.
-pub fn random_coeff_quartic(rng: &mut Rng, family: u32) -> [f64; 5] {
+/// Random coefficient quartic, highest power first. Family 0: coefficients uniform in
+/// [−1, 1]; family 1: each coefficient ±10^U(−4, 4) (spread magnitudes).
+pub fn random_coeff_quartic(rng: &mut SplitMix64, family: u32) -> [f64; 5] {
     let mut c = [0.0; 5];
     for ci in c.iter_mut() {
         *ci = match family {
             0 => rng.range(-1.0, 1.0),
-            _ => rng.log_uniform(-4.0, 4.0),
+            _ => log_uniform(rng, -4.0, 4.0),
         };
     }
     if c[0] == 0.0 {
@@ -45,7 +31,7 @@ pub fn random_coeff_quartic(rng: &mut Rng, family: u32) -> [f64; 5] {
 
 /// The first `SET_LEN` polynomials of the random-coefficient set of `tests/quartic_stress.rs`.
 pub fn random_set() -> Vec<[f64; 5]> {
-    let mut rng = Rng(RANDOM_SET_SEED);
+    let mut rng = SplitMix64::new(RANDOM_SET_SEED);
     (0..SET_LEN)
         .map(|i| random_coeff_quartic(&mut rng, (i % 2) as u32))
         .collect()
@@ -57,7 +43,7 @@ pub fn random_set() -> Vec<[f64; 5]> {
 /// a mix of misses (0 real roots), 2 and 4 hits, the hits at `t ∈ (2.5, 5.5)`.
 pub fn torus_ray_set() -> Vec<[f64; 5]> {
     let (big_r, small_r) = (1.0f64, 0.35f64);
-    let mut rng = Rng(RAY_SET_SEED);
+    let mut rng = SplitMix64::new(RAY_SET_SEED);
     (0..SET_LEN)
         .map(|_| {
             let (th, z) = (rng.range(0.0, std::f64::consts::TAU), rng.range(-0.9, 0.9));

@@ -2,22 +2,20 @@
 //! exact UVs of its positions at that frame's time, keys exactly at i / fps, one-hot weights,
 //! camera and lamp tracks; a still scene has no animation at all.
 
-mod support;
+mod common;
 
 use std::path::Path;
-use std::process::Command;
 
 use glam::DVec3;
 use gltf::animation::util::ReadOutputs;
 
 fn bake(scene: &Path, out: &Path) {
-    let o = Command::new(env!("CARGO_BIN_EXE_slidecast"))
-        .arg("bake")
-        .arg(scene)
-        .arg("-o")
-        .arg(out)
-        .output()
-        .unwrap();
+    let o = common::slidecast([
+        "bake".as_ref(),
+        scene.as_os_str(),
+        "-o".as_ref(),
+        out.as_os_str(),
+    ]);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
 }
 
@@ -28,9 +26,8 @@ fn z_up(p: [f32; 3]) -> DVec3 {
 
 #[test]
 fn morph_targets_carry_every_frame_with_exact_uvs() {
-    let root = support::repo_root();
-    let scene_path = root.join("scenes").join("wave.toml");
-    let dir = tempfile::tempdir().unwrap();
+    let scene_path = common::sample("wave.toml");
+    let dir = common::Dir::new();
     let out = dir.path().join("wave.glb");
     bake(&scene_path, &out);
     let scene = slidecast::scene::load_scene(&scene_path).unwrap();
@@ -103,10 +100,10 @@ fn morph_targets_carry_every_frame_with_exact_uvs() {
             pose.t
         );
     }
-    if let Some(v) = support::require_validator() {
+    if let Some(v) = common::tools::require_validator() {
         v.validate(&out).assert_clean("wave.glb");
     }
-    if let Some(b) = support::require_blender() {
+    if let Some(b) = common::tools::require_blender() {
         let r = b.import_report(&out);
         let o = r.object("projection:lamp:sheet");
         assert_eq!(
@@ -129,10 +126,9 @@ fn morph_targets_carry_every_frame_with_exact_uvs() {
 
 #[test]
 fn a_still_scene_writes_no_animation() {
-    let root = support::repo_root();
-    let dir = tempfile::tempdir().unwrap();
-    let out = dir.path().join("plane.glb");
-    bake(&root.join("scenes").join("plane.toml"), &out);
+    let dir = common::Dir::new();
+    let out = dir.join("plane.glb");
+    bake(&common::sample("plane.toml"), &out);
     let (doc, _, _) = gltf::import(&out).unwrap();
     assert_eq!(doc.animations().count(), 0);
     let json: serde_json::Value = serde_json::from_slice(
@@ -149,19 +145,17 @@ fn a_still_scene_writes_no_animation() {
 
 #[test]
 fn an_expression_that_breaks_at_a_later_frame_names_the_frame() {
-    let dir = tempfile::tempdir().unwrap();
-    let text = std::fs::read_to_string(support::repo_root().join("scenes").join("wave.toml"))
+    let dir = common::Dir::new();
+    let text = std::fs::read_to_string(common::sample("wave.toml"))
         .unwrap()
         .replace("rotation = \"12*t\"", "rotation = \"12*t + sqrt(0.2 - t)\"");
-    let path = dir.path().join("bad.toml");
-    std::fs::write(&path, text).unwrap();
-    let o = Command::new(env!("CARGO_BIN_EXE_slidecast"))
-        .arg("bake")
-        .arg(&path)
-        .arg("-o")
-        .arg(dir.path().join("x.glb"))
-        .output()
-        .unwrap();
+    let path = dir.write("bad.toml", text);
+    let o = common::slidecast([
+        "bake".as_ref(),
+        path.as_os_str(),
+        "-o".as_ref(),
+        dir.join("x.glb").as_os_str(),
+    ]);
     let err = String::from_utf8_lossy(&o.stderr);
     assert_eq!(o.status.code(), Some(2), "{err}");
     // sqrt(0.2 - t) is NaN from frame 5 (t = 5/24 > 0.2) on
@@ -176,17 +170,12 @@ fn an_expression_that_breaks_at_a_later_frame_names_the_frame() {
 fn a_moving_lamp_over_a_shadow_casting_hump_is_a_flipbook_shown_one_frame_at_a_time() {
     // The surface method re-triangulates every frame (the shadow moves with the lamp), so the
     // triangles change and each frame becomes its own node, switched by STEP scale.
-    let root = support::repo_root();
-    let text = std::fs::read_to_string(root.join("scenes").join("hump.toml"))
+    let text = std::fs::read_to_string(common::sample("hump.toml"))
         .unwrap()
         .replace("light = [0, -11, 10]", "light = [\"0.5*t\", -11, 10]")
         .replacen("[eye]", "[output]\nframes = 4\nfps = 24\n\n[eye]", 1);
-    let dir = tempfile::tempdir().unwrap();
-    let (scene, out) = (
-        dir.path().join("hump_anim.toml"),
-        dir.path().join("hump_anim.glb"),
-    );
-    std::fs::write(&scene, text).unwrap();
+    let dir = common::Dir::new();
+    let (scene, out) = (dir.write("hump_anim.toml", text), dir.join("hump_anim.glb"));
     bake(&scene, &out);
     let (doc, buffers, _) = gltf::import(&out).unwrap();
     let get = |b: gltf::Buffer| Some(&buffers[b.index()][..]);
@@ -222,10 +211,10 @@ fn a_moving_lamp_over_a_shadow_casting_hump_is_a_flipbook_shown_one_frame_at_a_t
             assert_eq!(shown, f == g, "{name} at frame {g}: scale {:?}", scales[k]);
         }
     }
-    if let Some(v) = support::require_validator() {
+    if let Some(v) = common::tools::require_validator() {
         v.validate(&out).assert_clean("hump_anim.glb");
     }
-    if let Some(b) = support::require_blender() {
+    if let Some(b) = common::tools::require_blender() {
         // Blender makes one object per flipbook node, each with an action whose constant
         // (STEP) scale keys show it at its own frame only (Blender frame i = t * 24 = frame i).
         let r = b.import_report(&out);
@@ -254,15 +243,9 @@ fn a_moving_lamp_over_a_shadow_casting_hump_is_a_flipbook_shown_one_frame_at_a_t
 
 #[test]
 fn frames_1_bakes_the_first_frame_of_the_demo_as_a_still() {
-    let dir = tempfile::tempdir().unwrap();
-    let still = dir.path().join("still.glb");
-    let run = |args: &[&str]| {
-        Command::new(env!("CARGO_BIN_EXE_slidecast"))
-            .args(args)
-            .current_dir(dir.path())
-            .output()
-            .unwrap()
-    };
+    let dir = common::Dir::new();
+    let still = dir.join("still.glb");
+    let run = |args: &[&str]| dir.slidecast(args);
     let o = run(&["bake", "--frames", "1", "-o", still.to_str().unwrap()]);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let (doc, _, _) = gltf::import(&still).unwrap();

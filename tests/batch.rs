@@ -2,33 +2,13 @@
 //! is non-zero and names it); shards split a list into disjoint parts that cover it; scenes that
 //! would overwrite each other fail; bad flags exit 2 with a clear message.
 
+mod common;
+
 use std::path::Path;
-use std::process::Command;
 
 /// A small scene whose graph is `z = amp sin(x)`.
 fn scene(amp: f64) -> String {
-    format!(
-        r#"[[slide]]
-name = "card"
-size = [4, 3]
-center = [0, -6, 5.5]
-[[projector]]
-name = "lamp"
-light = [0, -11, 10]
-slide = "card"
-[[surface]]
-name = "sheet"
-kind = "graph"
-z = "{amp}*sin(x)"
-x = [-8, 8]
-y = [-6, 6]
-resolution = [8, 8]
-[[projection]]
-projector = "lamp"
-surface = "sheet"
-resolution = [16, 12]
-"#
-    )
+    common::scenes::small_sheet(&format!("{amp}*sin(x)"), "[16, 12]")
 }
 
 fn write_scenes(dir: &Path, names: &[&str]) -> Vec<String> {
@@ -49,12 +29,7 @@ fn write_scenes(dir: &Path, names: &[&str]) -> Vec<String> {
 }
 
 fn batch(args: &[&str], cwd: &Path) -> (Option<i32>, String, String) {
-    let out = Command::new(env!("CARGO_BIN_EXE_slidecast"))
-        .arg("batch")
-        .args(args)
-        .current_dir(cwd)
-        .output()
-        .unwrap();
+    let out = common::slidecast_in(cwd, ["batch"].iter().chain(args));
     (
         out.status.code(),
         String::from_utf8_lossy(&out.stdout).into_owned(),
@@ -64,7 +39,7 @@ fn batch(args: &[&str], cwd: &Path) -> (Option<i32>, String, String) {
 
 #[test]
 fn one_broken_scene_fails_alone_and_is_named() {
-    let dir = tempfile::tempdir().unwrap();
+    let dir = common::Dir::new();
     let names = write_scenes(
         dir.path(),
         &["a.toml", "b.toml", "broken_c.toml", "d.toml", "e.toml"],
@@ -102,7 +77,7 @@ fn one_broken_scene_fails_alone_and_is_named() {
 
 #[test]
 fn shards_bake_disjoint_parts_that_cover_the_list() {
-    let dir = tempfile::tempdir().unwrap();
+    let dir = common::Dir::new();
     let names = write_scenes(
         dir.path(),
         &["s0.toml", "s1.toml", "s2.toml", "s3.toml", "s4.toml"],
@@ -128,7 +103,7 @@ fn shards_bake_disjoint_parts_that_cover_the_list() {
 
 #[test]
 fn scenes_writing_the_same_file_both_fail() {
-    let dir = tempfile::tempdir().unwrap();
+    let dir = common::Dir::new();
     std::fs::create_dir(dir.path().join("x")).unwrap();
     std::fs::write(dir.path().join("x/same.toml"), scene(0.3)).unwrap();
     std::fs::write(dir.path().join("same.toml"), scene(0.4)).unwrap();
@@ -145,7 +120,7 @@ fn scenes_writing_the_same_file_both_fail() {
 
 #[test]
 fn bad_batch_flags_exit_2_with_a_clear_message() {
-    let dir = tempfile::tempdir().unwrap();
+    let dir = common::Dir::new();
     for (args, says) in [
         (&["a.toml", "--shard", "3/2"][..], "must be below the count"),
         (&["a.toml", "--shard", "0/0"][..], "at least 1"),

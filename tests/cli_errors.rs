@@ -2,30 +2,16 @@
 //! code 2, a message naming the file, the line and the key, and that an existing output file is
 //! left untouched.
 
-use std::process::Command;
+mod common;
 
-const GOOD: &str = r#"[output]
-file = "out.glb"
-[[slide]]
-name = "card"
-size = [4, 3]
-center = [0, -6, 5.5]
-[[projector]]
-name = "lamp"
-light = [0, -11, 10]
-slide = "card"
-[[surface]]
-name = "sheet"
-kind = "graph"
-z = "0.5*sin(x)"
-x = [-8, 8]
-y = [-6, 6]
-resolution = [8, 8]
-[[projection]]
-projector = "lamp"
-surface = "sheet"
-resolution = [8, 8]
-"#;
+/// The good scene: one output file, the small sheet. The line numbers the tests below expect
+/// count from its first line, `[output]`.
+fn good() -> String {
+    format!(
+        "[output]\nfile = \"out.glb\"\n{}",
+        common::scenes::small_sheet("0.5*sin(x)", "[8, 8]")
+    )
+}
 
 struct Outcome {
     code: i32,
@@ -35,18 +21,12 @@ struct Outcome {
 /// Runs `slidecast bake` on `scene` in a fresh directory holding an existing `out.glb`; checks
 /// that file is untouched afterwards.
 fn bake(scene: &str, extra_args: &[&str]) -> Outcome {
-    let dir = tempfile::tempdir().unwrap();
-    let path = dir.path().join("scene.toml");
-    std::fs::write(&path, scene).unwrap();
-    let existing = dir.path().join("out.glb");
-    std::fs::write(&existing, b"precious").unwrap();
-    let out = Command::new(env!("CARGO_BIN_EXE_slidecast"))
-        .arg("bake")
-        .arg(&path)
-        .args(extra_args)
-        .current_dir(dir.path())
-        .output()
-        .unwrap();
+    let dir = common::Dir::new();
+    let path = dir.write("scene.toml", scene);
+    let existing = dir.write("out.glb", b"precious");
+    let mut args = vec!["bake".as_ref(), path.as_os_str()];
+    args.extend(extra_args.iter().map(std::ffi::OsStr::new));
+    let out = dir.slidecast(args);
     let code = out.status.code().unwrap_or(-1);
     if code == 0 {
         return Outcome {
@@ -76,8 +56,9 @@ fn bake(scene: &str, extra_args: &[&str]) -> Outcome {
 
 /// Replaces the first occurrence of `from` in the good scene.
 fn with(from: &str, to: &str) -> String {
-    assert!(GOOD.contains(from), "test bug: {from:?} not in the scene");
-    GOOD.replacen(from, to, 1)
+    let good = good();
+    assert!(good.contains(from), "test bug: {from:?} not in the scene");
+    good.replacen(from, to, 1)
 }
 
 fn assert_bad(scene: &str, line: usize, needles: &[&str]) {
@@ -100,7 +81,7 @@ fn assert_bad(scene: &str, line: usize, needles: &[&str]) {
 
 #[test]
 fn the_good_scene_bakes() {
-    let o = bake(GOOD, &["-o", "fresh.glb"]);
+    let o = bake(&good(), &["-o", "fresh.glb"]);
     // The output goes to fresh.glb, which the helper reports as a leftover; so check by hand.
     assert_eq!(o.code, 0, "{}", o.stderr);
 }
@@ -120,7 +101,7 @@ fn unknown_key_is_named_with_its_line() {
 #[test]
 fn unknown_top_level_table_is_named() {
     assert_bad(
-        &format!("{GOOD}[[projektor]]\nname = \"x\"\n"),
+        &format!("{}[[projektor]]\nname = \"x\"\n", good()),
         22,
         &["projektor"],
     );
@@ -176,7 +157,8 @@ fn non_positive_sizes_are_errors() {
     );
     assert_bad(
         &format!(
-            "{GOOD}[[surface]]\nname = \"ball\"\nkind = \"sphere\"\ncenter = [0, 0, 0]\nradius = -1\n"
+            "{}[[surface]]\nname = \"ball\"\nkind = \"sphere\"\ncenter = [0, 0, 0]\nradius = -1\n",
+            good()
         ),
         26,
         &["surface[1].radius", "positive"],
@@ -216,12 +198,12 @@ fn keys_of_another_kind_are_rejected() {
 #[test]
 fn bad_choices_list_the_allowed_values() {
     assert_bad(
-        &format!("{GOOD}method = \"rays\"\n"),
+        &format!("{}method = \"rays\"\n", good()),
         22,
         &["projection[0].method", "slide | surface"],
     );
     assert_bad(
-        &format!("{GOOD}intersect = \"exact\"\n"),
+        &format!("{}intersect = \"exact\"\n", good()),
         22,
         &["projection[0].intersect", "exact", "robust"],
     );
@@ -231,7 +213,8 @@ fn bad_choices_list_the_allowed_values() {
 fn duplicate_names_are_errors() {
     assert_bad(
         &format!(
-            "{GOOD}[[surface]]\nname = \"sheet\"\nkind = \"sphere\"\ncenter = [0, 0, 0]\nradius = 1\n"
+            "{}[[surface]]\nname = \"sheet\"\nkind = \"sphere\"\ncenter = [0, 0, 0]\nradius = 1\n",
+            good()
         ),
         23,
         &["surface[1].name", "sheet"],
@@ -246,7 +229,10 @@ fn missing_image_and_mesh_files_are_named() {
         &["slide[0].image", "nope.png"],
     );
     assert_bad(
-        &format!("{GOOD}[[surface]]\nname = \"m\"\nkind = \"mesh\"\nfile = \"missing.obj\"\n"),
+        &format!(
+            "{}[[surface]]\nname = \"m\"\nkind = \"mesh\"\nfile = \"missing.obj\"\n",
+            good()
+        ),
         25,
         &["surface[1].file", "missing.obj"],
     );
@@ -266,7 +252,8 @@ fn wrong_types_are_syntax_errors_with_the_line() {
 
 #[test]
 fn a_scene_that_bakes_nothing_is_an_error() {
-    let text = GOOD.split("[[projection]]").next().unwrap();
+    let good = good();
+    let text = good.split("[[projection]]").next().unwrap();
     let o = bake(text, &[]);
     assert_eq!(o.code, 2, "{}", o.stderr);
     assert!(o.stderr.contains("[[projection]]"), "{}", o.stderr);
@@ -274,7 +261,7 @@ fn a_scene_that_bakes_nothing_is_an_error() {
 
 #[test]
 fn a_bad_output_extension_is_bad_input() {
-    let o = bake(GOOD, &["-o", "out.png"]);
+    let o = bake(&good(), &["-o", "out.png"]);
     assert_eq!(o.code, 2, "{}", o.stderr);
     assert!(
         o.stderr.contains("out.png") && o.stderr.contains(".glb"),
@@ -290,20 +277,14 @@ fn a_bad_output_extension_is_bad_input() {
 
 #[test]
 fn a_missing_scene_file_is_bad_input() {
-    let out = Command::new(env!("CARGO_BIN_EXE_slidecast"))
-        .args(["bake", "/nonexistent/scene.toml"])
-        .output()
-        .unwrap();
+    let out = common::slidecast(["bake", "/nonexistent/scene.toml"]);
     assert_eq!(out.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&out.stderr).contains("/nonexistent/scene.toml"));
 }
 
 #[test]
 fn unknown_flags_are_bad_input() {
-    let out = Command::new(env!("CARGO_BIN_EXE_slidecast"))
-        .args(["bake", "--fast"])
-        .output()
-        .unwrap();
+    let out = common::slidecast(["bake", "--fast"]);
     assert_eq!(out.status.code(), Some(2));
 }
 

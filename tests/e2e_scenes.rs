@@ -2,26 +2,12 @@
 //! output is read back with the `gltf` crate, passes the Khronos glTF-Validator with 0 errors and
 //! 0 warnings, and imports into Blender with the named objects, a UV layer and the image.
 
-mod support;
+mod common;
 
 use std::path::{Path, PathBuf};
-use std::process::Command;
-
-fn slidecast(args: &[&str], cwd: &Path) -> std::process::Output {
-    Command::new(env!("CARGO_BIN_EXE_slidecast"))
-        .args(args)
-        .current_dir(cwd)
-        .output()
-        .expect("run slidecast")
-}
 
 fn sample_scenes() -> Vec<PathBuf> {
-    let mut v: Vec<PathBuf> = std::fs::read_dir(support::repo_root().join("scenes"))
-        .unwrap()
-        .map(|e| e.unwrap().path())
-        .filter(|p| p.extension().is_some_and(|e| e == "toml"))
-        .collect();
-    v.sort();
+    let v = common::sample_scenes();
     assert!(v.len() >= 8, "expected the sample scenes, found {v:?}");
     v
 }
@@ -111,10 +97,10 @@ fn check_readback(path: &Path, tolerance: f64) -> Vec<String> {
 }
 
 fn external_checks(path: &Path, projections: &[String]) {
-    if let Some(v) = support::require_validator() {
+    if let Some(v) = common::tools::require_validator() {
         v.validate(path).assert_clean(&path.display().to_string());
     }
-    if let Some(b) = support::require_blender() {
+    if let Some(b) = common::tools::require_blender() {
         let r = b.import_report(path);
         r.object("eye");
         for p in projections {
@@ -132,8 +118,8 @@ fn external_checks(path: &Path, projections: &[String]) {
 
 #[test]
 fn the_built_in_demo_bakes_to_out_demo_glb() {
-    let dir = tempfile::tempdir().unwrap();
-    let out = slidecast(&["bake"], dir.path());
+    let dir = common::Dir::new();
+    let out = dir.slidecast(["bake"]);
     assert!(
         out.status.success(),
         "{}",
@@ -161,20 +147,17 @@ fn the_built_in_demo_bakes_to_out_demo_glb() {
 
 #[test]
 fn every_sample_scene_bakes_and_opens() {
-    let dir = tempfile::tempdir().unwrap();
+    let dir = common::Dir::new();
     for scene in sample_scenes() {
         let stem = scene.file_stem().unwrap().to_str().unwrap().to_string();
         let ext = if stem.contains("gltf") { "gltf" } else { "glb" };
         let file = dir.path().join(format!("{stem}.{ext}"));
-        let out = slidecast(
-            &[
-                "bake",
-                scene.to_str().unwrap(),
-                "-o",
-                file.to_str().unwrap(),
-            ],
-            dir.path(),
-        );
+        let out = dir.slidecast([
+            "bake".as_ref(),
+            scene.as_os_str(),
+            "-o".as_ref(),
+            file.as_os_str(),
+        ]);
         assert!(
             out.status.success(),
             "{stem}: {}",

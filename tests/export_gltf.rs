@@ -2,9 +2,9 @@
 //! and lamp) are written as .glb and .gltf, then
 //! - read back with the `gltf` crate (axis conversion, UVs, one-hot weights, key times), and
 //! - checked by the Khronos glTF-Validator and imported into Blender (skipped when a tool is
-//!   missing, unless CI=true; see tests/support).
+//!   missing, unless CI=true; see tests/common/tools.rs).
 
-mod support;
+mod common;
 
 use std::path::{Path, PathBuf};
 
@@ -285,7 +285,7 @@ fn node<'a>(doc: &'a gltf::Document, name: &str) -> gltf::Node<'a> {
 
 #[test]
 fn still_reads_back_with_axis_conversion_uvs_and_no_animation() {
-    let dir = tempfile::tempdir().unwrap();
+    let dir = common::Dir::new();
     let scene = still_scene();
     for file in ["still.glb", "still.gltf"] {
         let (path, stats) = write(dir.path(), file, &scene);
@@ -393,7 +393,7 @@ fn still_reads_back_with_axis_conversion_uvs_and_no_animation() {
 
 #[test]
 fn morph_weights_are_one_hot_at_keys_i_over_fps() {
-    let dir = tempfile::tempdir().unwrap();
+    let dir = common::Dir::new();
     let n = 12;
     let scene = morph_scene(n);
     let (path, _) = write(dir.path(), "morph.glb", &scene);
@@ -467,7 +467,7 @@ fn morph_weights_are_one_hot_at_keys_i_over_fps() {
 
 #[test]
 fn flipbook_visibility_is_step_scale() {
-    let dir = tempfile::tempdir().unwrap();
+    let dir = common::Dir::new();
     let n = 5;
     let (path, _) = write(dir.path(), "flip.gltf", &flipbook_scene(n));
     let (doc, buffers, _) = gltf::import(&path).unwrap();
@@ -509,7 +509,7 @@ fn flipbook_visibility_is_step_scale() {
 
 #[test]
 fn camera_and_lamp_tracks_look_at_their_targets() {
-    let dir = tempfile::tempdir().unwrap();
+    let dir = common::Dir::new();
     let n = 40;
     let (path, _) = write(dir.path(), "tracks.glb", &track_scene(n));
     let (doc, buffers, _) = gltf::import(&path).unwrap();
@@ -562,7 +562,7 @@ fn camera_and_lamp_tracks_look_at_their_targets() {
 // External checks: glTF-Validator and Blender
 
 /// Validates `path` and requires 0 errors, 0 warnings and 0 infos.
-fn validate_strict(v: &support::Validator, path: &Path) {
+fn validate_strict(v: &common::tools::Validator, path: &Path) {
     let r = v.validate(path);
     r.assert_clean(&path.display().to_string());
     assert_eq!(
@@ -575,7 +575,7 @@ fn validate_strict(v: &support::Validator, path: &Path) {
 }
 
 /// Blender maps key time t to frame t * fps (its scene's fps); frames of our keys i / FPS.
-fn blender_frame(report: &support::BlenderReport, i: usize) -> f64 {
+fn blender_frame(report: &common::tools::BlenderReport, i: usize) -> f64 {
     t(i) * report.fps
 }
 
@@ -586,15 +586,15 @@ fn close3(a: [f64; 3], b: DVec3, tol: f64, what: &str) {
 
 #[test]
 fn external_still_scene_validates_and_imports() {
-    let dir = tempfile::tempdir().unwrap();
+    let dir = common::Dir::new();
     let scene = still_scene();
     let (glb, _) = write(dir.path(), "still.glb", &scene);
     let (gltf_path, _) = write(dir.path(), "still scene.gltf", &scene); // a space in the URIs
-    if let Some(v) = support::require_validator() {
+    if let Some(v) = common::tools::require_validator() {
         validate_strict(&v, &glb);
         validate_strict(&v, &gltf_path);
     }
-    let Some(b) = support::require_blender() else {
+    let Some(b) = common::tools::require_blender() else {
         return;
     };
     for path in [&glb, &gltf_path] {
@@ -643,13 +643,13 @@ fn external_still_scene_validates_and_imports() {
 
 #[test]
 fn external_morph_scene_imports_as_shape_keys_with_an_action() {
-    let dir = tempfile::tempdir().unwrap();
+    let dir = common::Dir::new();
     let n = 12;
     let (glb, _) = write(dir.path(), "morph.glb", &morph_scene(n));
-    if let Some(v) = support::require_validator() {
+    if let Some(v) = common::tools::require_validator() {
         validate_strict(&v, &glb);
     }
-    let Some(b) = support::require_blender() else {
+    let Some(b) = common::tools::require_blender() else {
         return;
     };
     let r = b.import_report(&glb);
@@ -680,13 +680,13 @@ fn external_morph_scene_imports_as_shape_keys_with_an_action() {
 
 #[test]
 fn external_flipbook_imports_with_scale_actions() {
-    let dir = tempfile::tempdir().unwrap();
+    let dir = common::Dir::new();
     let n = 5;
     let (path, _) = write(dir.path(), "flip.glb", &flipbook_scene(n));
-    if let Some(v) = support::require_validator() {
+    if let Some(v) = common::tools::require_validator() {
         validate_strict(&v, &path);
     }
-    let Some(b) = support::require_blender() else {
+    let Some(b) = common::tools::require_blender() else {
         return;
     };
     let r = b.import_report(&path);
@@ -713,13 +713,13 @@ fn external_flipbook_imports_with_scale_actions() {
 
 #[test]
 fn external_tracks_import_as_object_actions() {
-    let dir = tempfile::tempdir().unwrap();
+    let dir = common::Dir::new();
     let n = 40;
     let (path, _) = write(dir.path(), "tracks.gltf", &track_scene(n));
-    if let Some(v) = support::require_validator() {
+    if let Some(v) = common::tools::require_validator() {
         validate_strict(&v, &path);
     }
-    let Some(b) = support::require_blender() else {
+    let Some(b) = common::tools::require_blender() else {
         return;
     };
     let r = b.import_report(&path);
@@ -755,7 +755,7 @@ fn external_tracks_import_as_object_actions() {
 
 #[test]
 fn external_edge_cases_validate() {
-    let dir = tempfile::tempdir().unwrap();
+    let dir = common::Dir::new();
     // A camera only: no buffer at all.
     let (only_eye, _) = write(
         dir.path(),
@@ -809,13 +809,13 @@ fn external_edge_cases_validate() {
         prim.indices().unwrap().data_type(),
         gltf::accessor::DataType::U32
     );
-    let Some(v) = support::require_validator() else {
+    let Some(v) = common::tools::require_validator() else {
         return;
     };
     for p in [&only_eye, &big_path, &long_morph] {
         validate_strict(&v, p);
     }
-    let Some(b) = support::require_blender() else {
+    let Some(b) = common::tools::require_blender() else {
         return;
     };
     let r = b.import_report(&long_morph);
@@ -831,19 +831,19 @@ fn external_edge_cases_validate() {
 #[test]
 fn external_checks_reject_a_broken_file() {
     // The harness must not be vacuous: a GLB cut in half is an error for both tools.
-    let dir = tempfile::tempdir().unwrap();
+    let dir = common::Dir::new();
     let (path, _) = write(dir.path(), "whole.glb", &still_scene());
     let bytes = std::fs::read(&path).unwrap();
     let broken = dir.path().join("broken.glb");
     std::fs::write(&broken, &bytes[..bytes.len() / 2]).unwrap();
-    if let Some(v) = support::require_validator() {
+    if let Some(v) = common::tools::require_validator() {
         let r = v.validate(&broken);
         assert!(
             r.errors > 0,
             "validator found no error in a truncated GLB: {r:?}"
         );
     }
-    let Some(b) = support::require_blender() else {
+    let Some(b) = common::tools::require_blender() else {
         return;
     };
     assert!(

@@ -18,15 +18,13 @@
 //! were recorded on the project's machines (x86_64 Linux, glibc); on another platform the test
 //! reports what differs so the hashes can be re-recorded there.
 
+mod common;
+
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
-use std::process::Command;
 
+use common::repo_root;
 use sha2::{Digest, Sha256};
-
-fn repo_root() -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
-}
 
 fn golden_file() -> PathBuf {
     repo_root().join("tests/golden/outputs.sha256")
@@ -35,11 +33,7 @@ fn golden_file() -> PathBuf {
 /// Runs the binary in the repository root (scene paths in the scenes are relative to their file,
 /// the outputs are absolute) and fails with its stderr when it does not exit 0.
 fn slidecast(args: &[&str]) {
-    let out = Command::new(env!("CARGO_BIN_EXE_slidecast"))
-        .args(args)
-        .current_dir(repo_root())
-        .output()
-        .expect("run slidecast");
+    let out = common::slidecast_in(&repo_root(), args);
     assert!(
         out.status.success(),
         "slidecast {args:?} exited {:?}\n{}",
@@ -58,12 +52,7 @@ fn sha256_hex(path: &Path) -> String {
 
 /// Every file the pinned commands write, by its name in the output folder, with its SHA-256.
 fn current_hashes(dir: &Path) -> BTreeMap<String, String> {
-    let mut scenes: Vec<PathBuf> = std::fs::read_dir(repo_root().join("scenes"))
-        .unwrap()
-        .map(|e| e.unwrap().path())
-        .filter(|p| p.extension().is_some_and(|e| e == "toml"))
-        .collect();
-    scenes.sort();
+    let scenes = common::sample_scenes();
     assert!(
         scenes.len() >= 19,
         "expected the sample scenes, found {scenes:?}"
@@ -141,7 +130,7 @@ fn parse_golden(text: &str) -> BTreeMap<String, String> {
 
 #[test]
 fn every_output_is_byte_identical_to_the_recorded_one() {
-    let dir = tempfile::tempdir().unwrap();
+    let dir = common::Dir::new();
     let hashes = current_hashes(dir.path());
 
     if std::env::var_os("SLIDECAST_BLESS").is_some() {

@@ -8,6 +8,8 @@
 //!
 //! A failure lists every offender with its file and line, so the list is the to-do.
 
+mod common;
+
 use std::path::{Path, PathBuf};
 
 use syn::spanned::Spanned;
@@ -152,7 +154,7 @@ impl Finder<'_> {
 #[test]
 #[ignore = "issue 13: on until the refactoring lands (cargo test --release --test house_rules -- --ignored)"]
 fn functions_files_and_layers_keep_the_house_rules() {
-    let root = PathBuf::from(env!("CARGO_MANIFEST_DIR"));
+    let root = common::repo_root();
     let src = root.join("src");
     let mut files = Vec::new();
     rust_files(&src, &mut files);

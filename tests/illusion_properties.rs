@@ -2,14 +2,16 @@
 //! with the slide triangles, corners on the eye's rays, what the eye sees through each corner,
 //! visibility, and the grazing and near-eye cases (no NaN, no strays, fallbacks counted).
 
-use std::path::Path;
+mod common;
 
 use slidecast::bake::illusion::{IllusionFrame, IllusionInput, bake_illusion_frames};
 use slidecast::geom::Ray;
 use slidecast::run::{BakeOptions, projection_input};
+use slidecast::scene::Scene;
 use slidecast::scene::pose::Pose;
-use slidecast::scene::{Scene, parse_scene};
 use slidecast::surface::SurfacePoint;
+
+use common::scenes::{TILTED_LAMP, WAVY_SHEET};
 
 /// Congruence and on-ray tolerances of the issue (relative).
 const CONGRUENT_REL: f64 = 1e-9;
@@ -21,36 +23,8 @@ const ROUNDING_ULPS: f64 = 8.0;
 /// many texels (the surface point is found by a fresh ray cast, to its own root tolerance).
 const SEEN_UV_TEXELS: f64 = 1e-4;
 
-const LAMP: &str = r#"
-[[slide]]
-name = "card"
-size = [4, 3]
-center = [0.3, -6.05, 5.5]
-rotation = 12
-[[projector]]
-name = "lamp"
-light = [0.2, -11, 10]
-slide = "card"
-"#;
-
-const SHEET: &str = r#"
-[[surface]]
-name = "s"
-kind = "graph"
-z = "0.6*sin(0.8*x) + 0.4*cos(0.9*y)"
-x = [-8, 8]
-y = [-6, 6]
-resolution = [32, 24]
-"#;
-
-const BALL: &str = r#"
-[[surface]]
-name = "s"
-kind = "sphere"
-center = [0, -1, 1.5]
-radius = 2.2
-resolution = [48, 24]
-"#;
+/// The ball the illusion tests bake (the wavy sheet is [`WAVY_SHEET`]).
+const BALL: &str = "kind = \"sphere\"\ncenter = [0, -1, 1.5]\nradius = 2.2\nresolution = [48, 24]";
 
 struct Baked {
     scene: Scene,
@@ -58,13 +32,12 @@ struct Baked {
     frames: Vec<IllusionFrame>,
 }
 
-/// Bakes the illusion of the first projection of a scene made of `eye`, the lamp, `surface`.
+/// Bakes the illusion of the first projection of a scene made of `eye`, the lamp, and `surface`
+/// (the keys of the surface table named "s").
 fn bake(eye: &str, surface: &str, solver: &str, frames: u32) -> Baked {
-    let text = format!(
-        "[output]\ntolerance = 0.5\nframes = {frames}\nfps = 24\n[eye]\n{eye}\n{LAMP}\n{surface}\n[[projection]]\nprojector = \"lamp\"\nsurface = \"s\"\nresolution = [24, 18]\n[[illusion]]\nprojection = 0\nsolver = \"{solver}\"\n"
-    );
-    let scene = parse_scene(&text, Path::new("test.toml"), Path::new("."))
-        .unwrap_or_else(|e| panic!("{e}\n{text}"));
+    let scene = common::parse(&format!(
+        "[output]\ntolerance = 0.5\nframes = {frames}\nfps = 24\n[eye]\n{eye}\n{TILTED_LAMP}\n[[surface]]\nname = \"s\"\n{surface}\n[[projection]]\nprojector = \"lamp\"\nsurface = \"s\"\nresolution = [24, 18]\n[[illusion]]\nprojection = 0\nsolver = \"{solver}\"\n"
+    ));
     let poses: Vec<Pose> = (0..frames).map(|f| scene.pose(f).unwrap()).collect();
     let def = scene.illusions[0].clone();
     let inputs: Vec<IllusionInput> = poses
@@ -248,7 +221,7 @@ fn summary(b: &Baked, name: &str) {
 fn a_sheet_seen_from_the_eye_is_a_cloud_of_congruent_triangles_on_the_eye_rays() {
     let b = bake(
         "position = [14, -18, 11]\ntarget = [0, 0, 0]",
-        SHEET,
+        WAVY_SHEET,
         "lambda-twist",
         1,
     );
@@ -278,7 +251,7 @@ fn a_ball_shows_only_the_part_the_eye_sees() {
 fn the_quartic_solver_gives_the_same_properties_and_counts_its_fallbacks() {
     let b = bake(
         "position = [14, -18, 11]\ntarget = [0, 0, 0]",
-        SHEET,
+        WAVY_SHEET,
         "quartic",
         1,
     );
@@ -295,7 +268,7 @@ fn a_grazing_eye_over_the_sheet_gives_no_nan_no_strays_and_counts_fallbacks() {
     // the eye barely above the sheet's crests: much of it is hidden or seen at grazing angles
     let b = bake(
         "position = [13, -17, 1.6]\ntarget = [0, 0, 0]\nfov = 60",
-        SHEET,
+        WAVY_SHEET,
         "lambda-twist",
         1,
     );
@@ -310,7 +283,7 @@ fn a_near_eye_over_the_sheet_gives_no_nan_no_strays_and_counts_fallbacks() {
     // the eye a metre above the sheet, inside the lit area: wide ray pyramids, large angles
     let b = bake(
         "position = [0.5, -1.0, 2.2]\ntarget = [0.5, 1, 0]\nfov = 90",
-        SHEET,
+        WAVY_SHEET,
         "lambda-twist",
         1,
     );
@@ -393,7 +366,7 @@ fn placement_error(
 fn the_chosen_placement_is_the_one_with_the_lower_texture_error() {
     let b = bake(
         "position = [14, -18, 11]\ntarget = [0, 0, 0]",
-        SHEET,
+        WAVY_SHEET,
         "lambda-twist",
         1,
     );

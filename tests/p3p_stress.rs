@@ -12,48 +12,16 @@
 // `!(x > y)` is deliberate: true for NaN.
 #![allow(clippy::neg_cmp_op_on_partial_ord)]
 
-use glam::{DQuat, DVec3};
+mod common;
+
+use common::draw::{SplitMix64, log_range, rotation};
+use glam::DVec3;
 use slidecast::geom::p3p::{self, Depths, P3pSolutions};
 
 /// Required match of the true depths (relative, per depth).
 const TRUTH_REL: f64 = 1e-6;
 /// Required equation residual of every output (relative to each squared side).
 const OUTPUT_RESIDUAL: f64 = 1e-8;
-
-/// splitmix64: tiny deterministic RNG.
-struct Rng(u64);
-impl Rng {
-    fn next_u64(&mut self) -> u64 {
-        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
-        let mut z = self.0;
-        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-        z ^ (z >> 31)
-    }
-    /// Uniform in [0, 1).
-    fn f(&mut self) -> f64 {
-        (self.next_u64() >> 11) as f64 * (1.0 / (1u64 << 53) as f64)
-    }
-    fn range(&mut self, lo: f64, hi: f64) -> f64 {
-        lo + (hi - lo) * self.f()
-    }
-    fn log_range(&mut self, lo: f64, hi: f64) -> f64 {
-        (lo.ln() + (hi.ln() - lo.ln()) * self.f()).exp()
-    }
-    fn rotation(&mut self) -> DQuat {
-        // Uniform random rotation (Shoemake).
-        let (u1, u2, u3) = (self.f(), self.f(), self.f());
-        let (a, b) = ((1.0 - u1).sqrt(), u1.sqrt());
-        let t = core::f64::consts::TAU;
-        DQuat::from_xyzw(
-            a * (t * u2).sin(),
-            a * (t * u2).cos(),
-            b * (t * u3).sin(),
-            b * (t * u3).cos(),
-        )
-        .normalize()
-    }
-}
 
 /// One instance: unit rays, sides, true depths.
 #[derive(Clone, Copy, Debug)]
@@ -66,15 +34,15 @@ struct Instance {
 }
 
 /// A random planar triangle (in the xy-plane) with sides in [0.1, 10].
-fn random_triangle(rng: &mut Rng) -> ([DVec3; 3], u8) {
+fn random_triangle(rng: &mut SplitMix64) -> ([DVec3; 3], u8) {
     loop {
-        let kind = rng.f();
+        let kind = rng.unit();
         let p = if kind < 0.7 {
             // Arbitrary shape.
             [
-                DVec3::new(rng.f(), rng.f(), 0.0),
-                DVec3::new(rng.f(), rng.f(), 0.0),
-                DVec3::new(rng.f(), rng.f(), 0.0),
+                DVec3::new(rng.unit(), rng.unit(), 0.0),
+                DVec3::new(rng.unit(), rng.unit(), 0.0),
+                DVec3::new(rng.unit(), rng.unit(), 0.0),
             ]
         } else if kind < 0.8 {
             // Nearly equilateral / isosceles.
@@ -86,7 +54,7 @@ fn random_triangle(rng: &mut Rng) -> ([DVec3; 3], u8) {
             ]
         } else if kind < 0.9 {
             // Sliver: apex near the base line, heights down to 1e-3 of the base.
-            let h = rng.log_range(1e-3, 0.1);
+            let h = log_range(rng, 1e-3, 0.1);
             [
                 DVec3::new(0.0, 0.0, 0.0),
                 DVec3::new(1.0, 0.0, 0.0),
@@ -94,7 +62,7 @@ fn random_triangle(rng: &mut Rng) -> ([DVec3; 3], u8) {
             ]
         } else {
             // Strongly obtuse: apex beyond the base's end.
-            let h = rng.log_range(1e-2, 0.5);
+            let h = log_range(rng, 1e-2, 0.5);
             [
                 DVec3::new(0.0, 0.0, 0.0),
                 DVec3::new(1.0, 0.0, 0.0),
@@ -111,7 +79,7 @@ fn random_triangle(rng: &mut Rng) -> ([DVec3; 3], u8) {
         if !(lmin > 0.0) {
             continue;
         }
-        let target = rng.log_range(0.1, 10.0);
+        let target = log_range(rng, 0.1, 10.0);
         let s = target / lmax;
         if lmin * s < 0.1 {
             continue;
@@ -131,17 +99,17 @@ fn random_triangle(rng: &mut Rng) -> ([DVec3; 3], u8) {
 }
 
 /// A random instance: eye at the origin, view axis +z, depths in [0.1, 100], rays within 60°.
-fn random_instance(rng: &mut Rng) -> Instance {
+fn random_instance(rng: &mut SplitMix64) -> Instance {
     let cos_max = 60f64.to_radians().cos();
     let (tri, kind) = random_triangle(rng);
     loop {
-        let rot = rng.rotation();
+        let rot = rotation(rng);
         // Centroid direction within the cone, distance log-uniform.
         let ct = rng.range(cos_max, 1.0);
         let st = (1.0 - ct * ct).sqrt();
         let ph = rng.range(0.0, core::f64::consts::TAU);
         let dir = DVec3::new(st * ph.cos(), st * ph.sin(), ct);
-        let dist = rng.log_range(0.1, 100.0);
+        let dist = log_range(rng, 0.1, 100.0);
         let pts = [
             rot * tri[0] + dir * dist,
             rot * tri[1] + dir * dist,
@@ -239,7 +207,7 @@ fn condition(inst: &Instance) -> f64 {
 }
 
 fn stress(which: Solver, seed: u64, n: usize) -> Stats {
-    let mut rng = Rng(seed);
+    let mut rng = SplitMix64::new(seed);
     let mut st = Stats {
         n,
         ..Default::default()
@@ -407,7 +375,7 @@ fn eye_close_to_triangle_plane() {
 /// the default solver in every case.
 #[test]
 fn obtuse_triangles() {
-    let mut rng = Rng(0x0B7);
+    let mut rng = SplitMix64::new(0x0B7);
     for apex_deg in [100.0f64, 120.0, 150.0, 170.0, 179.0] {
         let t = apex_deg.to_radians();
         // Apex at the origin, legs 1 and 0.7 (all sides ≥ 0.1).
@@ -417,8 +385,8 @@ fn obtuse_triangles() {
             DVec3::new(0.7 * t.cos(), 0.7 * t.sin(), 0.0),
         ];
         for _ in 0..200 {
-            let rot = rng.rotation();
-            let dist = rng.log_range(1.0, 50.0);
+            let rot = rotation(&mut rng);
+            let dist = log_range(&mut rng, 1.0, 50.0);
             let dir = DVec3::new(rng.range(-0.3, 0.3), rng.range(-0.3, 0.3), 1.0).normalize();
             let pts = [
                 rot * tri[0] + dir * dist,
@@ -486,7 +454,7 @@ fn danger_cylinder() {
 /// Right triangles (3-4-5 and 1-1-√2, scaled) from random poses: always found.
 #[test]
 fn right_triangles() {
-    let mut rng = Rng(0x345);
+    let mut rng = SplitMix64::new(0x345);
     for tri in [
         [
             DVec3::ZERO,
@@ -507,10 +475,10 @@ fn right_triangles() {
     }
 }
 
-fn random_pose(rng: &mut Rng, tri: [DVec3; 3]) -> Instance {
+fn random_pose(rng: &mut SplitMix64, tri: [DVec3; 3]) -> Instance {
     let c = (tri[0] + tri[1] + tri[2]) / 3.0;
-    let rot = rng.rotation();
-    let dist = rng.log_range(0.5, 80.0);
+    let rot = rotation(rng);
+    let dist = log_range(rng, 0.5, 80.0);
     let dir = DVec3::new(rng.range(-0.5, 0.5), rng.range(-0.5, 0.5), 1.0).normalize();
     let pts = tri.map(|p| rot * (p - c) + dir * dist);
     instance_from(DVec3::ZERO, pts)
@@ -618,7 +586,7 @@ fn bad_input_gives_no_solutions() {
 /// factor (the normalisation makes this exact; asserted to 1e-15) and keeps the count.
 #[test]
 fn scale_invariance() {
-    let mut rng = Rng(0x5CA1E);
+    let mut rng = SplitMix64::new(0x5CA1E);
     for _ in 0..2000 {
         let inst = random_instance(&mut rng);
         let [a, b, c] = inst.rays;

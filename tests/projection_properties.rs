@@ -1,51 +1,52 @@
 //! Properties of the projection bake that would be false if the geometry were wrong, on every
 //! surface kind and both methods, with fixed scenes.
 
-use std::path::Path;
+mod common;
 
 use glam::{DVec2, DVec3};
 use slidecast::bake::BakedMesh;
 use slidecast::geom::Ray;
 use slidecast::run::{BakeOptions, bake_projections};
-use slidecast::scene::parse_scene;
+use slidecast::scene::Scene;
+use slidecast::scene::pose::Pose;
 use slidecast::surface::IntersectMethod;
 
+use common::scenes::{TILTED_LAMP, WAVY_SHEET};
+
+/// The output and the eye of every scene here (the lamp is [`TILTED_LAMP`]).
 const HEADER: &str = r#"
 [output]
 tolerance = 0.5
 [eye]
 position = [14, -18, 11]
-target = [0, 0, 0]
-[[slide]]
-name = "card"
-size = [4, 3]
-center = [0.3, -6.05, 5.5]
-rotation = 12
-[[projector]]
-name = "lamp"
-light = [0.2, -11, 10]
-slide = "card"
-"#;
+target = [0, 0, 0]"#;
+
+/// A narrow tall hump on a sheet, whose cast shadow and edge cut the picture.
+const HUMP: &str = "kind = \"graph\"\nz = \"3*exp(-((x)^2 + (y + 2)^2))\"\nx = [-5, 5]\ny = [-6, 6]\nresolution = [48, 36]";
+
+/// The scene text: the header, the lamp, `surface` (the keys of the surface table named "s") and
+/// its projection by `method` with the further keys `projection`.
+fn scene_text(surface: &str, method: &str, projection: &str) -> String {
+    format!(
+        "{HEADER}{TILTED_LAMP}\n[[surface]]\nname = \"s\"\n{surface}\n[[projection]]\nprojector = \"lamp\"\nsurface = \"s\"\nmethod = \"{method}\"\n{projection}\n"
+    )
+}
+
+/// The scene of `text`, its pose at frame 0 and its first projection baked with `options`.
+fn bake_text(text: &str, options: &BakeOptions) -> (Scene, Pose, BakedMesh) {
+    let scene = common::parse(text);
+    let pose = scene.pose(0).unwrap();
+    let mesh = bake_projections(&scene, &pose, options).remove(0).1;
+    (scene, pose, mesh)
+}
 
 /// Bakes `surface` (a [[surface]] table named "s") with `method`, returning the scene and pose.
-fn bake(
-    surface: &str,
-    method: &str,
-    extra: &str,
-) -> (
-    slidecast::scene::Scene,
-    slidecast::scene::pose::Pose,
-    BakedMesh,
-) {
-    let text = format!(
-        "{HEADER}\n[[surface]]\nname = \"s\"\n{surface}\n[[projection]]\nprojector = \"lamp\"\nsurface = \"s\"\nmethod = \"{method}\"\nresolution = [24, 18]\n{extra}\n"
-    );
-    let scene = parse_scene(&text, Path::new("test.toml"), Path::new("."))
-        .unwrap_or_else(|e| panic!("{e}\n{text}"));
-    let pose = scene.pose(0).unwrap();
-    let mut baked = bake_projections(&scene, &pose, &BakeOptions::default());
-    let mesh = baked.remove(0).1;
-    (scene, pose, mesh)
+fn bake(surface: &str, method: &str, extra: &str) -> (Scene, Pose, BakedMesh) {
+    let projection = format!("resolution = [24, 18]\n{extra}");
+    bake_text(
+        &scene_text(surface, method, &projection),
+        &BakeOptions::default(),
+    )
 }
 
 /// Surfaces with an independent implicit distance function to check "on the surface".
@@ -53,7 +54,7 @@ fn kinds() -> Vec<(&'static str, String, Box<dyn Fn(DVec3) -> f64>)> {
     vec![
         (
             "graph",
-            "kind = \"graph\"\nz = \"0.6*sin(0.8*x) + 0.4*cos(0.9*y)\"\nx = [-8, 8]\ny = [-6, 6]\nresolution = [32, 24]".into(),
+            WAVY_SHEET.into(),
             Box::new(|p: DVec3| p.z - (0.6 * (0.8 * p.x).sin() + 0.4 * (0.9 * p.y).cos())),
         ),
         (
@@ -98,12 +99,7 @@ fn kinds() -> Vec<(&'static str, String, Box<dyn Fn(DVec3) -> f64>)> {
     ]
 }
 
-fn check_uv_and_placement(
-    scene: &slidecast::scene::Scene,
-    pose: &slidecast::scene::pose::Pose,
-    mesh: &BakedMesh,
-    what: &str,
-) {
+fn check_uv_and_placement(scene: &Scene, pose: &Pose, mesh: &BakedMesh, what: &str) {
     let _ = scene;
     let proj = &pose.projectors[0];
     assert!(!mesh.triangles.is_empty(), "{what}: nothing lit");
@@ -249,21 +245,18 @@ fn measured_error_meets_the_tolerance_and_refinement_is_what_gets_it_there() {
             refined.stats.error_max
         );
         assert_eq!(refined.stats.unconverged, 0);
-        let text = format!(
-            "{HEADER}\n[[surface]]\nname = \"s\"\n{table}\nresolution = [6, 5]\n[[projection]]\nprojector = \"lamp\"\nsurface = \"s\"\nmethod = \"{method}\"\nresolution = [6, 5]\n"
+        let text = scene_text(
+            &format!("{table}\nresolution = [6, 5]"),
+            method,
+            "resolution = [6, 5]",
         );
-        let scene = parse_scene(&text, Path::new("t.toml"), Path::new(".")).unwrap();
-        let pose = scene.pose(0).unwrap();
-        let coarse = bake_projections(
-            &scene,
-            &pose,
+        let (_, _, coarse) = bake_text(
+            &text,
             &BakeOptions {
                 no_refine: true,
                 ..Default::default()
             },
-        )
-        .remove(0)
-        .1;
+        );
         assert!(
             coarse.stats.error_max > 2.0,
             "{method}: a 6 x 5 grid unrefined already meets the tolerance ({}), so the test shows nothing",
@@ -288,16 +281,9 @@ fn the_shadow_border_does_not_depend_on_the_grid() {
     // The hump's cast shadow and the sheet's edge cut the picture; the lit part of the slide must
     // come out the same from a 4 x 3 slide grid as from a 64 x 48 one, because the border is
     // found exactly on every edge and border triangles are split down to a few texels.
-    let surface = "kind = \"graph\"\nz = \"3*exp(-((x)^2 + (y + 2)^2))\"\nx = [-5, 5]\ny = [-6, 6]\nresolution = [48, 36]";
     let area = |res: &str, method: &str| {
-        let text = format!(
-            "{HEADER}\n[[surface]]\nname = \"s\"\n{surface}\n[[projection]]\nprojector = \"lamp\"\nsurface = \"s\"\nmethod = \"{method}\"\nresolution = {res}\n"
-        );
-        let scene = parse_scene(&text, Path::new("t.toml"), Path::new(".")).unwrap();
-        let pose = scene.pose(0).unwrap();
-        let mesh = bake_projections(&scene, &pose, &BakeOptions::default())
-            .remove(0)
-            .1;
+        let text = scene_text(HUMP, method, &format!("resolution = {res}"));
+        let (_, _, mesh) = bake_text(&text, &BakeOptions::default());
         assert!(mesh.stats.border_edges > 0);
         uv_area(&mesh)
     };
@@ -317,18 +303,8 @@ fn the_shadow_border_does_not_depend_on_the_grid() {
 fn slide_and_surface_methods_light_the_same_part_of_the_slide() {
     // Two independent routes to the lit region (rays from the lamp with break searches, and the
     // surface's triangles clipped and cut at the shadow border) must agree on its UV area.
-    let surface = "kind = \"graph\"\nz = \"3*exp(-((x)^2 + (y + 2)^2))\"\nx = [-5, 5]\ny = [-6, 6]\nresolution = [48, 36]";
     let area = |method: &str| {
-        let text = format!(
-            "{HEADER}\n[[surface]]\nname = \"s\"\n{surface}\n[[projection]]\nprojector = \"lamp\"\nsurface = \"s\"\nmethod = \"{method}\"\n"
-        );
-        let scene = parse_scene(&text, Path::new("t.toml"), Path::new(".")).unwrap();
-        let pose = scene.pose(0).unwrap();
-        uv_area(
-            &bake_projections(&scene, &pose, &BakeOptions::default())
-                .remove(0)
-                .1,
-        )
+        uv_area(&bake_text(&scene_text(HUMP, method, ""), &BakeOptions::default()).2)
     };
     let (slide, surface) = (area("slide"), area("surface"));
     assert!(
@@ -344,12 +320,11 @@ fn a_clip_of_a_waving_sheet_shares_one_triangulation_with_exact_uvs_in_every_fra
     // The whole picture lands on the sheet in every frame (no misses, no shadows), so the slide
     // method's shared triangulation gives every frame the same triangles and UVs.
     let text = format!(
-        "{HEADER}\n[output]\nframes = 8\nfps = 4\n[[surface]]\nname = \"s\"\nkind = \"graph\"\nz = \"0.4*sin(0.8*x + 2*t) + 0.3*cos(0.7*y - 1.5*t)\"\nx = [-14, 14]\ny = [-14, 14]\nresolution = [32, 32]\n[[projection]]\nprojector = \"lamp\"\nsurface = \"s\"\nmethod = \"slide\"\nresolution = [16, 12]\n"
+        "{HEADER}{TILTED_LAMP}\n[output]\nframes = 8\nfps = 4\n[[surface]]\nname = \"s\"\nkind = \"graph\"\nz = \"0.4*sin(0.8*x + 2*t) + 0.3*cos(0.7*y - 1.5*t)\"\nx = [-14, 14]\ny = [-14, 14]\nresolution = [32, 32]\n[[projection]]\nprojector = \"lamp\"\nsurface = \"s\"\nmethod = \"slide\"\nresolution = [16, 12]\n"
     )
     .replacen("[output]\ntolerance = 0.5\n", "", 1)
     .replacen("[output]\n", "[output]\ntolerance = 0.5\n", 1);
-    let scene = parse_scene(&text, Path::new("clip.toml"), Path::new("."))
-        .unwrap_or_else(|e| panic!("{e}"));
+    let scene = common::parse(&text);
     assert_eq!(scene.output.frames, 8);
     let poses: Vec<_> = (0..8).map(|f| scene.pose(f).unwrap()).collect();
     let inputs: Vec<_> = poses

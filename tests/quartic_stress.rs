@@ -18,6 +18,13 @@
 // `!(x < y)` is used on purpose: NaN must count as a failure.
 #![allow(clippy::neg_cmp_op_on_partial_ord)]
 
+mod common;
+// The random-coefficient set and its generator, shared with `benches/quartic.rs`.
+#[path = "../benches/sets.rs"]
+mod sets;
+
+use common::draw::{SplitMix64, log_uniform};
+use sets::{RANDOM_SET_SEED, random_coeff_quartic};
 use slidecast::geom::poly::*;
 
 const EPS: f64 = f64::EPSILON;
@@ -28,52 +35,6 @@ const FRAGILE_KAPPA: f64 = 64.0;
 const ACCURATE_REL: f64 = 1e-12;
 /// At most this fraction of roots may be less accurate than `ACCURATE_REL`.
 const MAX_INACCURATE_FRACTION: f64 = 1e-5;
-
-// =============================================================================================
-// RNG (SplitMix64)
-// =============================================================================================
-
-struct Rng(u64);
-impl Rng {
-    fn next_u64(&mut self) -> u64 {
-        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
-        let mut z = self.0;
-        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-        z ^ (z >> 31)
-    }
-    /// Uniform in [0, 1).
-    fn unit(&mut self) -> f64 {
-        (self.next_u64() >> 11) as f64 * (1.0 / 9_007_199_254_740_992.0)
-    }
-    /// Uniform in [lo, hi).
-    fn range(&mut self, lo: f64, hi: f64) -> f64 {
-        lo + (hi - lo) * self.unit()
-    }
-    fn sign(&mut self) -> f64 {
-        if self.next_u64() & 1 == 0 { 1.0 } else { -1.0 }
-    }
-    /// ±10^U(lo_exp, hi_exp).
-    fn log_uniform(&mut self, lo_exp: f64, hi_exp: f64) -> f64 {
-        self.sign() * 10f64.powf(self.range(lo_exp, hi_exp))
-    }
-}
-
-/// Random coefficient quartic, highest power first. Family 0: coefficients uniform in
-/// [−1, 1]; family 1: each coefficient ±10^U(−4, 4) (spread magnitudes).
-fn random_coeff_quartic(rng: &mut Rng, family: u32) -> [f64; 5] {
-    let mut c = [0.0; 5];
-    for ci in c.iter_mut() {
-        *ci = match family {
-            0 => rng.range(-1.0, 1.0),
-            _ => rng.log_uniform(-4.0, 4.0),
-        };
-    }
-    if c[0] == 0.0 {
-        c[0] = 1.0;
-    }
-    c
-}
 
 // =============================================================================================
 // Double-double arithmetic
@@ -685,13 +646,10 @@ fn orellana_de_michele_24_cases() {
 // 2. Random quartics against the double-double reference
 // =============================================================================================
 
-/// The random-coefficient set shared with `benches/quartic.rs` (same generator and seed).
-const RANDOM_SET_SEED: u64 = 0x5EED_0001;
-
 #[test]
 fn random_coefficients_vs_double_double_reference() {
     let n: u64 = 1_000_000;
-    let mut rng = Rng(RANDOM_SET_SEED);
+    let mut rng = SplitMix64::new(RANDOM_SET_SEED);
     let mut st = Stats::default();
     let mut st_roots = Stats::default();
     for i in 0..n {
@@ -735,22 +693,22 @@ fn quartic_from_roots(lead: f64, r: [f64; 4]) -> [f64; 5] {
 
 /// Random real roots: magnitudes ±10^U(−3, 3); with probability 1/4 the second root is a
 /// near-copy of the first (relative gap 10^U(−6, −1)); leading coefficient ±10^U(−2, 2).
-fn random_root_quartic(rng: &mut Rng) -> ([f64; 5], [f64; 4]) {
+fn random_root_quartic(rng: &mut SplitMix64) -> ([f64; 5], [f64; 4]) {
     let mut r = [0.0; 4];
     for ri in r.iter_mut() {
-        *ri = rng.log_uniform(-3.0, 3.0);
+        *ri = log_uniform(rng, -3.0, 3.0);
     }
     if rng.next_u64().is_multiple_of(4) {
-        r[1] = r[0] * (1.0 + rng.log_uniform(-6.0, -1.0));
+        r[1] = r[0] * (1.0 + log_uniform(rng, -6.0, -1.0));
     }
-    let lead = rng.log_uniform(-2.0, 2.0);
+    let lead = log_uniform(rng, -2.0, 2.0);
     (quartic_from_roots(lead, r), r)
 }
 
 #[test]
 fn random_real_roots_vs_known_roots() {
     let n = 200_000;
-    let mut rng = Rng(0x5EED_0002);
+    let mut rng = SplitMix64::new(0x5EED_0002);
     let mut st = Stats::default();
     let mut checked = 0u64;
     let mut far = 0u64;
@@ -805,7 +763,7 @@ fn random_real_roots_vs_known_roots() {
 #[test]
 fn first_root_in_matches_solve_quartic() {
     let n = 1_000_000;
-    let mut rng = Rng(0x5EED_0003);
+    let mut rng = SplitMix64::new(0x5EED_0003);
     let mut hits = 0u64;
     for i in 0..n {
         let c = match i % 4 {
@@ -826,11 +784,11 @@ fn first_root_in_matches_solve_quartic() {
         };
         let all = solve(c);
         // Interval ends: infinite, random, or exactly at a root (open interval excludes it).
-        let pick = |rng: &mut Rng, inf: f64| -> f64 {
+        let pick = |rng: &mut SplitMix64, inf: f64| -> f64 {
             match rng.next_u64() % 4 {
                 0 => inf,
                 1 if !all.is_empty() => all.as_slice()[(rng.next_u64() as usize) % all.len()],
-                _ => rng.log_uniform(-4.0, 4.0),
+                _ => log_uniform(rng, -4.0, 4.0),
             }
         };
         let mut lo = pick(&mut rng, f64::NEG_INFINITY);
@@ -1026,7 +984,7 @@ fn huge_and_tiny_coefficients() {
 
 #[test]
 fn never_nan_on_arbitrary_finite_bits() {
-    let mut rng = Rng(0x5EED_0004);
+    let mut rng = SplitMix64::new(0x5EED_0004);
     for _ in 0..200_000 {
         let mut c = [0.0; 5];
         for ci in c.iter_mut() {

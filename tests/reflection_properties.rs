@@ -6,8 +6,9 @@
 //! within the tolerance; a planar mirror shows exactly the part of the picture the mirrored eye
 //! sees through it (fixed-seed random views); where the reflection is not real nothing is baked.
 
-use std::path::PathBuf;
+mod common;
 
+use common::draw::SplitMix64;
 use glam::{DVec2, DVec3};
 use slidecast::bake::BakedMesh;
 use slidecast::bake::reflection::{ReflectionInput, bake_reflection};
@@ -26,10 +27,7 @@ const ON_MIRROR: f64 = 1e-11;
 const IN_RECTANGLE: f64 = 1e-12;
 
 fn scene(name: &str) -> Scene {
-    let path = PathBuf::from(env!("CARGO_MANIFEST_DIR"))
-        .join("scenes")
-        .join(name);
-    load_scene(&path).unwrap_or_else(|e| panic!("{name}: {e}"))
+    load_scene(&common::sample(name)).unwrap_or_else(|e| panic!("{name}: {e}"))
 }
 
 fn vector(v: &Vector) -> DVec3 {
@@ -257,29 +255,17 @@ fn sample_mirrors_are_exact_at_every_vertex_and_within_the_tolerance() {
     }
 }
 
-/// A tiny deterministic generator (splitmix64).
-struct Rng(u64);
-impl Rng {
-    fn next(&mut self) -> f64 {
-        self.0 = self.0.wrapping_add(0x9e37_79b9_7f4a_7c15);
-        let mut z = self.0;
-        z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
-        ((z ^ (z >> 31)) >> 11) as f64 / (1u64 << 53) as f64
-    }
-    fn range(&mut self, a: f64, b: f64) -> f64 {
-        a + (b - a) * self.next()
-    }
-    fn unit(&mut self) -> DVec3 {
-        loop {
-            let v = DVec3::new(
-                self.range(-1.0, 1.0),
-                self.range(-1.0, 1.0),
-                self.range(-1.0, 1.0),
-            );
-            if v.length() > 0.2 && v.length() <= 1.0 {
-                return v.normalize();
-            }
+/// A random unit vector: points of the cube [-1, 1]^3 drawn until one lies in the shell
+/// 0.2 < |v| <= 1, normalised (three draws a try).
+fn random_direction(rng: &mut SplitMix64) -> DVec3 {
+    loop {
+        let v = DVec3::new(
+            rng.range(-1.0, 1.0),
+            rng.range(-1.0, 1.0),
+            rng.range(-1.0, 1.0),
+        );
+        if v.length() > 0.2 && v.length() <= 1.0 {
+            return v.normalize();
         }
     }
 }
@@ -296,12 +282,12 @@ fn ball_error_at_random_points_stays_near_the_tolerance() {
     };
     let (c, r) = (vector(center), radius.expr.eval(&[0.0]));
     let f = &input.picture;
-    let mut rng = Rng(7);
+    let mut rng = SplitMix64::new(7);
     let mut worst: f64 = 0.0;
     for t in &mesh.triangles {
         let v = t.map(|k| mesh.vertices[k as usize]);
         for _ in 0..8 {
-            let (a, b) = (rng.next(), rng.next());
+            let (a, b) = (rng.unit(), rng.unit());
             let (a, b) = if a + b > 1.0 {
                 (1.0 - a, 1.0 - b)
             } else {
@@ -377,12 +363,12 @@ fn area(poly: &[DVec2]) -> f64 {
 
 #[test]
 fn a_planar_mirror_shows_exactly_the_mirrored_eyes_view_of_the_picture() {
-    let mut rng = Rng(2026);
+    let mut rng = SplitMix64::new(2026);
     let mut cases = 0;
     let mut full = 0;
     let mut partial = 0;
     while cases < 24 {
-        let normal = rng.unit();
+        let normal = random_direction(&mut rng);
         let center = DVec3::new(
             rng.range(-1.0, 1.0),
             rng.range(-1.0, 1.0),
@@ -394,13 +380,15 @@ fn a_planar_mirror_shows_exactly_the_mirrored_eyes_view_of_the_picture() {
             Box::new(PlaneSurface::new(center, normal, w, h)),
             Similarity::IDENTITY,
         );
-        let eye = center + (rng.unit() + normal * 1.5).normalize() * rng.range(3.0, 8.0);
-        let pic_center = center + (rng.unit() + normal * 1.5).normalize() * rng.range(3.0, 8.0);
-        let facing = (center - pic_center).normalize() + rng.unit() * 0.3;
+        let eye =
+            center + (random_direction(&mut rng) + normal * 1.5).normalize() * rng.range(3.0, 8.0);
+        let pic_center =
+            center + (random_direction(&mut rng) + normal * 1.5).normalize() * rng.range(3.0, 8.0);
+        let facing = (center - pic_center).normalize() + random_direction(&mut rng) * 0.3;
         let Ok(picture) = SlideFrame::new(
             pic_center,
             -facing,
-            rng.unit(),
+            random_direction(&mut rng),
             0.0,
             rng.range(1.0, 5.0),
             rng.range(1.0, 5.0),
@@ -496,7 +484,6 @@ fn where_the_reflection_is_not_real_nothing_is_baked() {
 /// computed here by differences of the exact map) at the triangle's centroid.
 #[test]
 fn a_concave_mirror_folds_are_never_drawn_across() {
-    use slidecast::scene::parse_scene;
     let text = r#"
 [eye]
 position = [0.3, 1, 1.6]
@@ -519,12 +506,7 @@ mirror = "bowl"
 slide = "card"
 resolution = [12, 24]
 "#;
-    let scene = parse_scene(
-        text,
-        std::path::Path::new("bowl.toml"),
-        std::path::Path::new("."),
-    )
-    .expect("scene");
+    let scene = common::parse(text);
     let pose = scene.pose(0).expect("pose");
     let input = reflection_input(&scene, &pose, 0, &BakeOptions::default()).expect("input");
     let mesh = bake_reflection(&input);
@@ -597,8 +579,7 @@ resolution = [12, 24]
 #[test]
 fn a_moving_eye_bakes_a_flipbook_and_a_still_view_bakes_once() {
     use slidecast::run::{Encoding, bake_scene};
-    use slidecast::scene::parse_scene;
-    let dir = tempfile::tempdir().unwrap();
+    let dir = common::Dir::new();
     for (eye, encoding, frames) in [
         ("[\"0.5*t\", -8, 2.5]", Encoding::Flipbook, 4),
         ("[0, -8, 2.5]", Encoding::Still, 1),
@@ -627,7 +608,7 @@ slide = "card"
 resolution = [24, 12]
 "#
         );
-        let scene = parse_scene(&text, std::path::Path::new("anim.toml"), dir.path()).unwrap();
+        let scene = common::parse(&text);
         let report = bake_scene(
             &scene,
             &BakeOptions {

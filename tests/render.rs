@@ -2,8 +2,7 @@
 //! scene's tolerance, and measurably does not without refinement; the binary writes the PNGs
 //! and rejects bad flags with exit code 2.
 
-use std::path::Path;
-use std::process::Command;
+mod common;
 
 use slidecast::render::{RenderOptions, diff, reference, render_layers};
 use slidecast::run::load;
@@ -25,7 +24,7 @@ fn diff_of(scene: &slidecast::scene::Scene, no_refine: bool) -> diff::DiffStats 
 #[test]
 fn raster_agrees_with_reference_within_tolerance_and_not_without_refinement() {
     for scene in [Some("scenes/sheet.toml"), Some("scenes/sphere.toml")] {
-        let path = scene.map(|s| Path::new(env!("CARGO_MANIFEST_DIR")).join(s));
+        let path = scene.map(|s| common::repo_root().join(s));
         let scene = load(path.as_deref()).unwrap();
         let tol = scene.output.tolerance;
         let refined = diff_of(&scene, false);
@@ -66,26 +65,18 @@ fn raster_agrees_with_reference_within_tolerance_and_not_without_refinement() {
     }
 }
 
-fn slidecast(args: &[&str], cwd: &Path) -> std::process::Output {
-    Command::new(env!("CARGO_BIN_EXE_slidecast"))
-        .args(args)
-        .current_dir(cwd)
-        .output()
-        .expect("run slidecast")
-}
-
 #[test]
 fn binary_writes_raster_reference_and_diff_pngs_of_the_size_asked() {
-    let dir = tempfile::tempdir().unwrap();
+    let dir = common::Dir::new();
     for (flags, file) in [
         (&[][..], "out/sheet.png"),
         (&["--reference"][..], "out/sheet.reference.png"),
         (&["--diff"][..], "out/sheet.diff.png"),
     ] {
-        let sheet = Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes/sheet.toml");
+        let sheet = common::sample("sheet.toml");
         let mut args = vec!["render", sheet.to_str().unwrap(), "--size", "96x64"];
         args.extend_from_slice(flags);
-        let out = slidecast(&args, dir.path());
+        let out = dir.slidecast(&args);
         let stdout = String::from_utf8_lossy(&out.stdout);
         assert!(
             out.status.success(),
@@ -120,7 +111,7 @@ fn binary_writes_raster_reference_and_diff_pngs_of_the_size_asked() {
 
 #[test]
 fn bad_render_flags_exit_2_with_a_clear_message() {
-    let dir = tempfile::tempdir().unwrap();
+    let dir = common::Dir::new();
     for (args, says) in [
         (&["render", "--size", "0x5"][..], "1..=16384"),
         (&["render", "--size", "512"][..], "WxH"),
@@ -132,7 +123,7 @@ fn bad_render_flags_exit_2_with_a_clear_message() {
         ),
         (&["render", "no/such/scene.toml"][..], "no/such/scene.toml"),
     ] {
-        let out = slidecast(args, dir.path());
+        let out = dir.slidecast(args);
         let stderr = String::from_utf8_lossy(&out.stderr);
         assert_eq!(out.status.code(), Some(2), "{args:?}: {stderr}");
         assert!(
@@ -145,7 +136,7 @@ fn bad_render_flags_exit_2_with_a_clear_message() {
 #[test]
 fn animated_frame_is_drawn_from_its_own_morph_target() {
     // wave.toml: 12 frames, the sheet moves (morph targets) and the eye circles.
-    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes/wave.toml");
+    let path = common::sample("wave.toml");
     let scene = load(Some(&path)).unwrap();
     let tol = scene.output.tolerance;
     let export =
@@ -176,7 +167,7 @@ fn animated_frame_is_drawn_from_its_own_morph_target() {
 #[test]
 fn reflections_render_like_their_exact_reference() {
     for scene in ["scenes/mirror_ball.toml", "scenes/mirror_torus.toml"] {
-        let path = Path::new(env!("CARGO_MANIFEST_DIR")).join(scene);
+        let path = common::repo_root().join(scene);
         let scene = load(Some(&path)).unwrap();
         let tol = scene.output.tolerance;
         let d = diff_of(&scene, false);

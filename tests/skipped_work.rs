@@ -3,12 +3,11 @@
 //! slide rays that surely hit (slide method): the counters show it, and the result is the same
 //! as with the work done.
 
-use std::path::Path;
+mod common;
 
 use glam::DVec3;
 use slidecast::geom::Ray;
 use slidecast::run::{BakeOptions, bake_projections};
-use slidecast::scene::parse_scene;
 use slidecast::surface::IntersectMethod;
 
 /// A gently waving sheet under a steep lamp (the lamp sees all of it) and a hump under a low
@@ -55,7 +54,7 @@ const STEEP: &str = "[0, -6, 12]";
 const LOW: &str = "[0, -11, 4]";
 
 fn bake(text: &str) -> slidecast::bake::BakedMesh {
-    let scene = parse_scene(text, Path::new("t.toml"), Path::new(".")).unwrap();
+    let scene = common::parse(text);
     let pose = scene.pose(0).unwrap();
     bake_projections(&scene, &pose, &BakeOptions::default())
         .remove(0)
@@ -107,7 +106,7 @@ fn a_proven_lamp_ray_crosses_the_graph_exactly_once() {
     // march it finely and count sign changes of height-over-graph: exactly one, at the hit the
     // ray cast finds.
     let text = scene(WAVES, STEEP, "slide", true);
-    let scene = parse_scene(&text, Path::new("t.toml"), Path::new(".")).unwrap();
+    let scene = common::parse(&text);
     let pose = scene.pose(0).unwrap();
     let surface = &pose.surfaces[0];
     let light = DVec3::new(0.0, -6.0, 12.0);
@@ -166,8 +165,8 @@ fn a_proven_lamp_ray_crosses_the_graph_exactly_once() {
 }
 
 fn bake_file(text: &str) -> (slidecast::run::BakeReport, gltf::Document) {
-    let dir = tempfile::tempdir().unwrap();
-    let scene = parse_scene(text, Path::new("t.toml"), Path::new(".")).unwrap();
+    let dir = common::Dir::new();
+    let scene = common::parse(text);
     let out = dir.path().join("t.glb");
     let options = BakeOptions {
         output: Some(out.clone()),
@@ -226,7 +225,7 @@ fn surfaces_false_writes_no_surface_meshes() {
 fn rays_that_miss_a_surface_s_box_are_not_marched() {
     use std::sync::atomic::Ordering::Relaxed;
     let text = scene(WAVES, STEEP, "slide", true);
-    let scene = parse_scene(&text, Path::new("t.toml"), Path::new(".")).unwrap();
+    let scene = common::parse(&text);
     let pose = scene.pose(0).unwrap();
     let s = &pose.surfaces[0];
     let b = s.bounds();

@@ -1,8 +1,7 @@
 //! `slidecast sweep`: the measured error falls as the tolerance tightens (and what it costs
 //! grows); the binary prints the table and writes the SVG plot and CSV next to the output.
 
-use std::path::Path;
-use std::process::Command;
+mod common;
 
 use slidecast::run::load;
 use slidecast::sweep::{SweepOptions, sweep};
@@ -11,7 +10,7 @@ use slidecast::sweep::{SweepOptions, sweep};
 fn error_column_decreases_as_tolerance_tightens() {
     let mut scene = load(None).unwrap();
     scene.output.frames = 1; // the demo's first frame as a still
-    let dir = tempfile::tempdir().unwrap();
+    let dir = common::Dir::new();
     let options = SweepOptions {
         tolerances: vec![2.0, 1.0, 0.5, 0.25],
         repeat: 1,
@@ -66,21 +65,14 @@ fn error_column_decreases_as_tolerance_tightens() {
 
 #[test]
 fn binary_prints_the_table_and_writes_svg_and_csv_next_to_the_output() {
-    let dir = tempfile::tempdir().unwrap();
-    let out = Command::new(env!("CARGO_BIN_EXE_slidecast"))
-        .args([
-            "sweep",
-            Path::new(env!("CARGO_MANIFEST_DIR"))
-                .join("scenes/sheet.toml")
-                .to_str()
-                .unwrap(),
-            "--tolerances",
-            "2,1",
-            "--own-method-only",
-        ])
-        .current_dir(dir.path())
-        .output()
-        .unwrap();
+    let dir = common::Dir::new();
+    let out = dir.slidecast([
+        "sweep",
+        common::sample("sheet.toml").to_str().unwrap(),
+        "--tolerances",
+        "2,1",
+        "--own-method-only",
+    ]);
     let stdout = String::from_utf8_lossy(&out.stdout);
     assert!(
         out.status.success(),
@@ -97,11 +89,7 @@ fn binary_prints_the_table_and_writes_svg_and_csv_next_to_the_output() {
     assert_eq!(csv.lines().count(), 3, "{csv}");
     // Bad tolerances are bad input.
     for bad in ["0", "-1", "x"] {
-        let out = Command::new(env!("CARGO_BIN_EXE_slidecast"))
-            .args(["sweep", "--tolerances", bad])
-            .current_dir(dir.path())
-            .output()
-            .unwrap();
+        let out = dir.slidecast(["sweep", "--tolerances", bad]);
         assert_eq!(
             out.status.code(),
             Some(2),

@@ -1,10 +1,10 @@
-//! Support for the end-to-end tests: the external checks (the Khronos glTF-Validator run by
-//! node, Blender's glTF importer run headless) and the policy for when they are missing.
+//! The external checks of the end-to-end tests: the Khronos glTF-Validator run by node, and
+//! Blender's glTF importer run headless; and the policy for when they are missing.
 //!
-//! Use it from a test file with `mod support;`. A test that needs a tool starts with
+//! A test that needs a tool starts with
 //!
 //! ```ignore
-//! let Some(validator) = support::require_validator() else { return };
+//! let Some(validator) = common::tools::require_validator() else { return };
 //! ```
 //!
 //! `require_*` returns the tool when it is there. When it is not, it prints
@@ -19,7 +19,6 @@
 //! - Blender: `$SLIDECAST_BLENDER` or `blender` on the PATH, running `tests/blender_report.py`.
 //!
 //! Each tool run is killed after `$SLIDECAST_TOOL_TIMEOUT_S` seconds (default 300).
-#![allow(dead_code)]
 
 use std::io::Read;
 use std::path::{Path, PathBuf};
@@ -28,16 +27,13 @@ use std::time::{Duration, Instant};
 
 use serde::Deserialize;
 
+use super::repo_root;
+
 /// Default limit for one run of an external tool, seconds.
 const DEFAULT_TOOL_TIMEOUT_S: u64 = 300;
 
 /// The line prefix `tests/blender_report.py` prints its JSON after.
 const BLENDER_REPORT_MARK: &str = "SLIDECAST_BLENDER_REPORT ";
-
-/// The repository root (where Cargo.toml is).
-pub fn repo_root() -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
-}
 
 /// True when the environment says this is CI (`CI=true`, as GitHub Actions and .ci/run set it;
 /// `1` is accepted too): missing tools are then failures, not skips.
@@ -132,11 +128,15 @@ fn tail(s: &str, n: usize) -> &str {
     &s[start..]
 }
 
-fn skip_or_panic(tool: &str, hint: &str) {
-    if in_ci() {
-        panic!("{tool} is required in CI (CI=true) but was not found: {hint}");
+/// `found`, or (when `None`) a skip message and `None`, or a panic under `CI=true`.
+fn required<T>(found: Option<T>, tool: &str, hint: &str) -> Option<T> {
+    if found.is_none() {
+        if in_ci() {
+            panic!("{tool} is required in CI (CI=true) but was not found: {hint}");
+        }
+        println!("skipped: {tool} not found ({hint})");
     }
-    println!("skipped: {tool} not found ({hint})");
+    found
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -226,14 +226,11 @@ pub fn validator() -> Option<Validator> {
 
 /// [`validator`], or (when missing) a skip message and `None`, or a panic under `CI=true`.
 pub fn require_validator() -> Option<Validator> {
-    let v = validator();
-    if v.is_none() {
-        skip_or_panic(
-            "glTF-Validator",
-            "needs node and `npm install --prefix .tools gltf-validator@2.0.0-dev.3.10`, or SLIDECAST_VALIDATOR_DIR",
-        );
-    }
-    v
+    required(
+        validator(),
+        "glTF-Validator",
+        "needs node and `npm install --prefix .tools gltf-validator@2.0.0-dev.3.10`, or SLIDECAST_VALIDATOR_DIR",
+    )
 }
 
 impl Validator {
@@ -379,14 +376,11 @@ pub fn blender() -> Option<Blender> {
 
 /// [`blender`], or (when missing) a skip message and `None`, or a panic under `CI=true`.
 pub fn require_blender() -> Option<Blender> {
-    let b = blender();
-    if b.is_none() {
-        skip_or_panic(
-            "blender",
-            "needs `apt-get install -y blender python3-numpy`, or SLIDECAST_BLENDER",
-        );
-    }
-    b
+    required(
+        blender(),
+        "blender",
+        "needs `apt-get install -y blender python3-numpy`, or SLIDECAST_BLENDER",
+    )
 }
 
 impl Blender {
