@@ -62,6 +62,10 @@ fn current_hashes(dir: &Path) -> BTreeMap<String, String> {
     slidecast(&["bake", "-o", &out("demo.glb")]);
     for scene in &scenes {
         let stem = scene.file_stem().unwrap().to_str().unwrap();
+        // Named relative to the repository root (the working directory), as the commands below
+        // name theirs: a bake records the scene path it was given in the file's extras, and an
+        // absolute one would tie the hashes to where the checkout lies.
+        let scene = scene.strip_prefix(repo_root()).unwrap();
         slidecast(&[
             "bake",
             scene.to_str().unwrap(),
