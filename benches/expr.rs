@@ -2,6 +2,12 @@
 //! the expression, its partial derivatives, and a hand-written Rust closure as the floor.
 //!
 //! Run: `cargo bench --bench expr -- --warm-up-time 1 --measurement-time 2`
+//!
+//! Against exmex 0.21 (the README's Expressions table), the same sources parsed by
+//! `exmex::parse` and differentiated by its `partial`: `<case>/exmex_f` evaluates the height,
+//! `<case>/exmex_f_dx_dy` the height and both partials (three evaluations; exmex has no joint
+//! program), beside our `<case>/eval` and `<case>/set_f_dx_dy`. Before timing, both libraries'
+//! values are checked to agree at every point, so the two sides compute the same functions.
 
 use std::hint::black_box;
 
@@ -99,6 +105,29 @@ fn bench(c: &mut Criterion) {
                 direct_dx(x, y, t)
             })
         });
+        let theirs = exmex_side::Compiled::new(source, &VARS, &POINTS);
+        for (i, p) in POINTS.iter().enumerate() {
+            let ours = [e.eval(p), dx.eval(p), dy.eval(p)];
+            let exmex = theirs.f_dx_dy(i);
+            for (a, b) in ours.iter().zip(exmex) {
+                assert!(
+                    (a - b).abs() <= 1e-12 * (1.0 + a.abs()),
+                    "{name} at {p:?}: ours {ours:?}, exmex {exmex:?}"
+                );
+            }
+        }
+        group.bench_function(format!("{name}/exmex_f"), |b| {
+            b.iter(|| {
+                k = (k + 1) & 3;
+                theirs.f(black_box(k))
+            })
+        });
+        group.bench_function(format!("{name}/exmex_f_dx_dy"), |b| {
+            b.iter(|| {
+                k = (k + 1) & 3;
+                theirs.f_dx_dy(black_box(k))
+            })
+        });
         group.bench_function(format!("{name}/parse"), |b| {
             b.iter(|| Expr::parse(black_box(source), &VARS))
         });
@@ -107,6 +136,88 @@ fn bench(c: &mut Criterion) {
         });
     }
     group.finish();
+}
+
+/// The exmex side of the comparison.
+mod exmex_side {
+    use exmex::prelude::*;
+
+    /// An expression parsed by exmex with its partial derivatives in `x` and `y`, and the bench's
+    /// points as each of them takes its arguments.
+    pub struct Compiled {
+        f: Ordered,
+        dx: Ordered,
+        dy: Ordered,
+    }
+
+    /// An exmex expression and the points in its own variable order: exmex numbers the variables
+    /// that occur alphabetically (`t` before `x`), and a derivative may have fewer of them. The
+    /// points are reordered once here, so that timing sees exmex's evaluation alone.
+    struct Ordered {
+        expr: FlatEx<f64>,
+        args: Vec<Vec<f64>>,
+    }
+
+    impl Ordered {
+        fn new(expr: FlatEx<f64>, vars: &[&str], points: &[[f64; 3]]) -> Ordered {
+            let args = points
+                .iter()
+                .map(|p| {
+                    expr.var_names()
+                        .iter()
+                        .map(|n| {
+                            p[vars
+                                .iter()
+                                .position(|v| v == n)
+                                .expect("a variable of ours")]
+                        })
+                        .collect()
+                })
+                .collect();
+            Ordered { expr, args }
+        }
+
+        fn eval(&self, point: usize) -> f64 {
+            self.expr.eval(&self.args[point]).expect("exmex evaluates")
+        }
+    }
+
+    impl Compiled {
+        /// `source` in the variables `vars` (ours: `x`, `y`, `t`), to be evaluated at `points`.
+        pub fn new(source: &str, vars: &[&str], points: &[[f64; 3]]) -> Compiled {
+            let f = exmex::parse::<f64>(source).expect("exmex parses the bench expression");
+            let index = |name: &str| {
+                f.var_names()
+                    .iter()
+                    .position(|v| v == name)
+                    .expect("the expression uses x and y")
+            };
+            let dx = f
+                .clone()
+                .partial(index("x"))
+                .expect("exmex differentiates in x");
+            let dy = f
+                .clone()
+                .partial(index("y"))
+                .expect("exmex differentiates in y");
+            Compiled {
+                f: Ordered::new(f, vars, points),
+                dx: Ordered::new(dx, vars, points),
+                dy: Ordered::new(dy, vars, points),
+            }
+        }
+
+        /// The height at point number `point`.
+        pub fn f(&self, point: usize) -> f64 {
+            self.f.eval(point)
+        }
+
+        /// The height and its partials in `x` and `y` at point number `point`: three
+        /// evaluations.
+        pub fn f_dx_dy(&self, point: usize) -> [f64; 3] {
+            [self.f.eval(point), self.dx.eval(point), self.dy.eval(point)]
+        }
+    }
 }
 
 criterion_group!(benches, bench);
