@@ -2,9 +2,10 @@
 //! (which checks the solvers' accuracy on the same random-coefficient set that the bench times).
 #![allow(dead_code)]
 
-// The fixed-seed draws of the tests (`SplitMix64`, `log_uniform`).
+// The fixed-seed draws of the tests (`SplitMix64`, `log_uniform`); public for
+// tests/quartic_stress.rs, which takes them from here so as not to load the file twice.
 #[path = "../tests/common/draw.rs"]
-mod draw;
+pub mod draw;
 
 use draw::{SplitMix64, log_uniform};
 

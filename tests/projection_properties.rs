@@ -49,8 +49,11 @@ fn bake(surface: &str, method: &str, extra: &str) -> (Scene, Pose, BakedMesh) {
     )
 }
 
+/// A surface's signed distance, computed here from its own numbers.
+type Distance = Box<dyn Fn(DVec3) -> f64>;
+
 /// Surfaces with an independent implicit distance function to check "on the surface".
-fn kinds() -> Vec<(&'static str, String, Box<dyn Fn(DVec3) -> f64>)> {
+fn kinds() -> Vec<(&'static str, String, Distance)> {
     vec![
         (
             "graph",

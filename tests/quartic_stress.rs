@@ -18,12 +18,12 @@
 // `!(x < y)` is used on purpose: NaN must count as a failure.
 #![allow(clippy::neg_cmp_op_on_partial_ord)]
 
-mod common;
-// The random-coefficient set and its generator, shared with `benches/quartic.rs`.
+// The random-coefficient set and its generator, shared with `benches/quartic.rs`; with it the
+// harness's draws (tests/common/draw.rs, loaded once, through it).
 #[path = "../benches/sets.rs"]
 mod sets;
 
-use common::draw::{SplitMix64, log_uniform};
+use sets::draw::{SplitMix64, log_uniform};
 use sets::{RANDOM_SET_SEED, random_coeff_quartic};
 use slidecast::geom::poly::*;
 
