@@ -1,4 +1,4 @@
-//! Evaluation speed of `scene::expr` on graph-height expressions typical of the thesis:
+//! Evaluation speed of `math::expr` on graph-height expressions typical of the thesis:
 //! the expression, its partial derivatives, and a hand-written Rust closure as the floor.
 //!
 //! Run: `cargo bench --bench expr -- --warm-up-time 1 --measurement-time 2`
@@ -6,7 +6,7 @@
 use std::hint::black_box;
 
 use criterion::{Criterion, criterion_group, criterion_main};
-use slidecast::scene::expr::{Expr, ExprSet};
+use slidecast::math::expr::{Expr, ExprSet};
 
 /// Variables in the order graph heights use them.
 const VARS: [&str; 3] = ["x", "y", "t"];

@@ -6,9 +6,7 @@
 //! time `t` is a [`pose::Pose`]: all expressions evaluated, frames built, surfaces placed.
 
 pub mod check;
-pub mod expr;
 pub mod image;
-pub mod interval;
 pub mod pose;
 pub mod raw;
 
@@ -16,9 +14,9 @@ use std::path::{Path, PathBuf};
 
 use glam::DVec3;
 
+use crate::math::expr::Expr;
 use crate::surface::IntersectMethod;
 use crate::surface::mesh_io::TriangleMesh;
-use expr::Expr;
 
 pub use check::{SceneError, load_scene, parse_scene};
 

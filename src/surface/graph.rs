@@ -24,8 +24,8 @@ use super::{
 };
 use crate::geom::poly::first_root_in;
 use crate::geom::{Aabb, Ray};
-use crate::scene::expr::{Expr, ExprSet};
-use crate::scene::interval::Interval;
+use crate::math::expr::{Expr, ExprSet};
+use crate::math::interval::Interval;
 
 /// Samples per tessellation cell (per axis) when the cells' height bounds are measured.
 pub const HEIGHT_SAMPLES_PER_CELL: u32 = 4;

@@ -15,7 +15,7 @@ use super::{
     newton_pin,
 };
 use crate::geom::{Aabb, Ray};
-use crate::scene::expr::{Expr, ExprSet};
+use crate::math::expr::{Expr, ExprSet};
 
 /// The ray-casting triangulation is this many times finer (per axis) than the resolution.
 pub const PARAMETRIC_CAST_REFINE: u32 = 2;

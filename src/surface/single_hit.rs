@@ -14,7 +14,7 @@
 //! (`L` strictly above every tangent plane: the lamp sees every point from its front) every
 //! crossing goes downward, so a ray crosses at most once, transversally, and no point shadows
 //! another. `phi` and `L_z - f` are bounded below by interval arithmetic
-//! ([`crate::scene::interval`]) on cells of the domain, bisected where the bound is not yet
+//! ([`crate::math::interval`]) on cells of the domain, bisected where the bound is not yet
 //! positive ([`prove_graph`]). The same cells bound the heights: `floor <= f <= ceiling`.
 //!
 //! A ray from `L` whose points at the ceiling's and the floor's height both lie over the
@@ -26,7 +26,7 @@
 use glam::DVec3;
 
 use crate::geom::{Ray, Similarity};
-use crate::scene::interval::Interval;
+use crate::math::interval::Interval;
 
 /// Cells of the first proof grid per axis.
 pub const PROOF_GRID: u32 = 8;

@@ -308,22 +308,8 @@ impl std::ops::Neg for Interval {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::scene::expr::Expr;
-
-    /// splitmix64, fixed seed.
-    struct Rng(u64);
-    impl Rng {
-        fn next(&mut self) -> f64 {
-            self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
-            let mut z = self.0;
-            z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-            z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-            ((z ^ (z >> 31)) >> 11) as f64 / (1u64 << 53) as f64
-        }
-        fn range(&mut self, a: f64, b: f64) -> f64 {
-            a + (b - a) * self.next()
-        }
-    }
+    use crate::math::expr::Expr;
+    use crate::math::rng::SplitMix64;
 
     const SOURCES: &[&str] = &[
         "0.5*sin(x + 1.3*t) + 0.2*sin(2*x + 0.9*t) + 0.3*cos(y + 1.1*t)",
@@ -339,7 +325,7 @@ mod tests {
 
     #[test]
     fn bounds_contain_every_value_on_random_boxes() {
-        let mut rng = Rng(7);
+        let mut rng = SplitMix64::new(7);
         let mut checked = 0;
         for src in SOURCES {
             let e = Expr::parse(src, &["x", "y", "t"]).unwrap();
@@ -356,7 +342,7 @@ mod tests {
                 for f in std::iter::once(&e).chain(&derivatives) {
                     let bound = f.bounds(&b);
                     for _ in 0..20 {
-                        let p = [x0 + wx * rng.next(), y0 + wy * rng.next(), t];
+                        let p = [x0 + wx * rng.unit(), y0 + wy * rng.unit(), t];
                         let v = f.eval(&p);
                         if v.is_finite() {
                             assert!(
