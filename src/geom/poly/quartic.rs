@@ -176,11 +176,45 @@ fn fix_betas(d: f64, b1: &mut f64, b2: &mut f64) {
 /// Real quadratic factors `[α₁, β₁, α₂, β₂]` of the monic quartic `x⁴ + a x³ + b x² + c x + d`
 /// (`d ≠ 0`, largest root `O(1)`), Newton-refined; `None` when the factors are a complex
 /// conjugate pair (no real root).
+///
+/// The steps of the module doc: the resolvent root `φ₀`, the LDLᵀ form's `l₁ = a/2`,
+/// `l₃ = b/6 + φ₀/2` and `(d₂, l₂)` ([`ldlt_d2_l2`]); the factors from the sign of `d₂`
+/// (real for `d₂ < 0`, [`difference_of_squares`]); where `d₂` is zero within rounding, the
+/// `d₂ = 0` factorization if it is better ([`with_zero_d2_alternative`]); then Newton
+/// refinement of real factors ([`refine_factors`]).
 pub(super) fn quartic_monic_factors(a: f64, b: f64, c: f64, d: f64) -> Option<[f64; 4]> {
     let m = Monic4::new(a, b, c, d);
     let phi = resolvent_root(a, b, c, d);
     let l1 = 0.5 * a;
     let l3 = b * SIXTH + 0.5 * phi;
+    let (d2, l2) = ldlt_d2_l2(&m, phi, l1, l3);
+
+    // Primary factorization from the sign of d₂: Some(real factors), None = complex pair.
+    let mut real = if d2 < 0.0 {
+        Some(difference_of_squares(&m, l1, l3, d2, l2))
+    } else {
+        None
+    };
+
+    // d₂ ≈ 0 within rounding: also try p = (x² + l₁x + l₃)² − (l₃² − d).
+    let l1sq = l1 * l1;
+    if d2 == 0.0 || d2.abs() <= D2_ZERO_REL * (TWO_THIRDS * b).abs().max(phi.abs()).max(l1sq) {
+        real = with_zero_d2_alternative(&m, real, l1, l3, d2, l2);
+    }
+
+    if let Some(mut f) = real {
+        refine_factors(&m, &mut f);
+        return Some(f);
+    }
+    None
+}
+
+/// `(d₂, l₂)` of the LDLᵀ form `p = (x² + l₁x + l₃)² + d₂(x + l₂)²` of the monic quartic `m`
+/// (module doc), given the resolvent root `phi`: of the three algebraically equivalent ways to
+/// compute the pair, the one that reproduces `(b, c, d)` best.
+#[inline(always)]
+fn ldlt_d2_l2(m: &Monic4, phi: f64, l1: f64, l3: f64) -> (f64, f64) {
+    let (a, b, c, d) = (m.a, m.b, m.c, m.d);
     let del2 = c - a * l3;
     let d2_direct = TWO_THIRDS * b - phi - l1 * l1;
     let dml3 = d - l3 * l3;
@@ -218,23 +252,28 @@ pub(super) fn quartic_monic_factors(a: f64, b: f64, c: f64, d: f64) -> Option<[f
             }
         }
     }
+    (d2, l2)
+}
 
-    // Primary factorization from the sign of d₂: Some(real factors), None = complex pair.
-    let mut real: Option<[f64; 4]> = None;
-    let mut err_primary = f64::INFINITY;
-    if d2 < 0.0 {
-        let gamma = (-d2).sqrt();
-        let mut a1 = l1 + gamma;
-        let mut b1 = l3 + gamma * l2;
-        let mut a2 = l1 - gamma;
-        let mut b2 = l3 - gamma * l2;
-        fix_betas(d, &mut b1, &mut b2);
-        // Recompute the smaller-magnitude α from the equation that reproduces (a, b, c) best.
-        if a1.abs() < a2.abs() {
-            let mut best_a = a - a2;
-            let mut best_e = m.err_abc(&[best_a, b1, a2, b2]);
-            if best_e > FACTOR_ERR_GOOD {
-                for cand in [
+/// The real factors `x² + α₁,₂x + β₁,₂` of the form with `d₂ < 0`, a difference of squares:
+/// `γ = √−d₂`, `α₁,₂ = l₁ ± γ`, `β₁,₂ = l₃ ± γ l₂`; the smaller `|β|` is recomputed as
+/// `d/β_big` ([`fix_betas`]) and the smaller `|α|` from whichever equation reproduces
+/// `(a, b, c)` best ([`better_small_alpha`]).
+#[inline(always)]
+fn difference_of_squares(m: &Monic4, l1: f64, l3: f64, d2: f64, l2: f64) -> [f64; 4] {
+    let (a, b, c, d) = (m.a, m.b, m.c, m.d);
+    let gamma = (-d2).sqrt();
+    let mut a1 = l1 + gamma;
+    let mut b1 = l3 + gamma * l2;
+    let mut a2 = l1 - gamma;
+    let mut b2 = l3 - gamma * l2;
+    fix_betas(d, &mut b1, &mut b2);
+    // Recompute the smaller-magnitude α from the equation that reproduces (a, b, c) best.
+    if a1.abs() < a2.abs() {
+        a1 = better_small_alpha(
+            a - a2,
+            || {
+                [
                     if b2 != 0.0 {
                         (c - b1 * a2) / b2
                     } else {
@@ -245,20 +284,15 @@ pub(super) fn quartic_monic_factors(a: f64, b: f64, c: f64, d: f64) -> Option<[f
                     } else {
                         f64::NAN
                     },
-                ] {
-                    let e = m.err_abc(&[cand, b1, a2, b2]);
-                    if e < best_e {
-                        best_e = e;
-                        best_a = cand;
-                    }
-                }
-            }
-            a1 = best_a;
-        } else {
-            let mut best_a = a - a1;
-            let mut best_e = m.err_abc(&[a1, b1, best_a, b2]);
-            if best_e > FACTOR_ERR_GOOD {
-                for cand in [
+                ]
+            },
+            |alpha| m.err_abc(&[alpha, b1, a2, b2]),
+        );
+    } else {
+        a2 = better_small_alpha(
+            a - a1,
+            || {
+                [
                     if b1 != 0.0 {
                         (c - a1 * b2) / b1
                     } else {
@@ -269,54 +303,81 @@ pub(super) fn quartic_monic_factors(a: f64, b: f64, c: f64, d: f64) -> Option<[f
                     } else {
                         f64::NAN
                     },
-                ] {
-                    let e = m.err_abc(&[a1, b1, cand, b2]);
-                    if e < best_e {
-                        best_e = e;
-                        best_a = cand;
-                    }
-                }
-            }
-            a2 = best_a;
-        }
-        real = Some([a1, b1, a2, b2]);
+                ]
+            },
+            |alpha| m.err_abc(&[a1, b1, alpha, b2]),
+        );
     }
+    [a1, b1, a2, b2]
+}
 
-    // d₂ ≈ 0 within rounding: also try p = (x² + l₁x + l₃)² − (l₃² − d).
-    if d2 == 0.0 || d2.abs() <= D2_ZERO_REL * (TWO_THIRDS * b).abs().max(phi.abs()).max(l1sq) {
-        if d2 != 0.0 {
-            err_primary = match &real {
-                Some(f) => m.err(f),
-                None => m.err_complex(l1, l3, d2, l2),
-            };
-        }
-        let d3 = d - l3 * l3;
-        if d3 <= 0.0 {
-            let r = (-d3).sqrt();
-            let mut b1 = l3 + r;
-            let mut b2 = l3 - r;
-            fix_betas(d, &mut b1, &mut b2);
-            let f = [l1, b1, l1, b2];
-            if m.err(&f) < err_primary {
-                real = Some(f);
-            }
-        } else {
-            // complex alternative α = l₁, β = l₃ ± i√d₃ (reproduces d as l₃² + d₃)
-            let e_alt = (2.0 * l1 - a).abs() * m.ia
-                + (2.0 * l3 + l1sq - b).abs() * m.ib
-                + (2.0 * l1 * l3 - c).abs() * m.ic
-                + (l3 * l3 + d3 - d).abs() * m.id;
-            if e_alt < err_primary {
-                real = None;
+/// The smaller-magnitude `α` of a real factor pair: `from_a` (from `α₁ + α₂ = a`) if its error
+/// `err(α)` (the summed relative error of `(a, b, c)` with `α` in its place) is at rounding
+/// level, else whichever of `from_a` and the `candidates` (from the `c` and the `b` equation;
+/// NaN where the equation's divisor is zero) has the smallest error, the earlier one on a tie.
+#[inline(always)]
+fn better_small_alpha(
+    from_a: f64,
+    candidates: impl FnOnce() -> [f64; 2],
+    err: impl Fn(f64) -> f64,
+) -> f64 {
+    let mut best_a = from_a;
+    let mut best_e = err(from_a);
+    if best_e > FACTOR_ERR_GOOD {
+        for cand in candidates() {
+            let e = err(cand);
+            if e < best_e {
+                best_e = e;
+                best_a = cand;
             }
         }
     }
+    best_a
+}
 
-    if let Some(mut f) = real {
-        refine_factors(&m, &mut f);
-        return Some(f);
+/// Where `d₂` is zero within rounding: the factorization with `d₂ = 0`,
+/// `p = (x² + l₁x + l₃)² − (l₃² − d)` (real factors where `l₃² ≥ d`, else a complex pair),
+/// replaces the primary one `real` (`None`: a complex pair) if it reproduces all four
+/// coefficients of `m` better. The result is the factorization kept.
+#[inline(always)]
+fn with_zero_d2_alternative(
+    m: &Monic4,
+    real: Option<[f64; 4]>,
+    l1: f64,
+    l3: f64,
+    d2: f64,
+    l2: f64,
+) -> Option<[f64; 4]> {
+    let (a, b, c, d) = (m.a, m.b, m.c, m.d);
+    let mut err_primary = f64::INFINITY;
+    if d2 != 0.0 {
+        err_primary = match &real {
+            Some(f) => m.err(f),
+            None => m.err_complex(l1, l3, d2, l2),
+        };
     }
-    None
+    let l1sq = l1 * l1;
+    let d3 = d - l3 * l3;
+    if d3 <= 0.0 {
+        let r = (-d3).sqrt();
+        let mut b1 = l3 + r;
+        let mut b2 = l3 - r;
+        fix_betas(d, &mut b1, &mut b2);
+        let f = [l1, b1, l1, b2];
+        if m.err(&f) < err_primary {
+            return Some(f);
+        }
+    } else {
+        // complex alternative α = l₁, β = l₃ ± i√d₃ (reproduces d as l₃² + d₃)
+        let e_alt = (2.0 * l1 - a).abs() * m.ia
+            + (2.0 * l3 + l1sq - b).abs() * m.ib
+            + (2.0 * l1 * l3 - c).abs() * m.ic
+            + (l3 * l3 + d3 - d).abs() * m.id;
+        if e_alt < err_primary {
+            return None;
+        }
+    }
+    real
 }
 
 /// Roots of the real factor `y² + α y + β` of the scaled monic quartic (`x = 2ᵏ y`), whose
