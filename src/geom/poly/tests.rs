@@ -7,8 +7,6 @@ use super::driver::{first_root_in_fma, first_root_in_impl, has_fma, quartic_fma,
 use super::exact::{exp2i, ldexp};
 use super::*;
 
-use super::*;
-
 #[test]
 fn ldexp_matches_powers() {
     assert_eq!(ldexp(1.0, 10), 1024.0);
