@@ -7,7 +7,7 @@ use std::sync::Arc;
 
 use super::tree::{sign, step};
 
-/// Register and operand-stack sizes that [`Expr::eval`] keeps on the machine stack (powers of
+/// Register and operand-stack sizes that [`Expr::eval`](super::Expr::eval) keeps on the machine stack (powers of
 /// two). Typical scene expressions need at most 4 of each: an operand stack depth of 2-3 and a
 /// register per variable and per common subexpression. Larger expressions use a heap buffer.
 pub(super) const SMALL: usize = 4;
@@ -77,7 +77,7 @@ pub(super) enum Op {
     Atan2,
     Min,
     Max,
-    /// `out[k] = acc; acc = pop` (ends one output of an [`ExprSet`])
+    /// `out[k] = acc; acc = pop` (ends one output of an [`ExprSet`](super::ExprSet))
     Out(u32),
 }
 
@@ -156,7 +156,7 @@ impl Slots for [f64] {
 }
 
 /// Runs `code` with registers `r` (variables already loaded) and operand stack `stack`, both at
-/// least as long as [`Program`] says (guaranteed by [`Expr::eval`]).
+/// least as long as [`Program`] says (guaranteed by [`Expr::eval`](super::Expr::eval)).
 #[inline(always)]
 fn run<S: Slots + ?Sized>(code: &[Op], r: &mut S, stack: &mut S, out: &mut [f64]) -> f64 {
     let mut acc = 0.0_f64;

@@ -3,7 +3,7 @@
 //! text of a derivative and of [`super::Expr::simplified`]).
 //!
 //! Every other stage works on this tree: [`super::simplify`] builds it, [`super::derivative`]
-//! differentiates it, [`super::compile`] turns it into bytecode and [`super::bounds`] bounds it.
+//! differentiates it, [`super::compile`](mod@super::compile) turns it into bytecode and [`super::bounds`] bounds it.
 
 use std::fmt;
 
