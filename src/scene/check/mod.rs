@@ -23,7 +23,7 @@ use std::sync::Arc;
 use glam::DVec3;
 use toml::Spanned;
 
-use super::expr::Expr;
+use crate::math::expr::Expr;
 use super::image::{load_image, test_card};
 use super::raw::*;
 use super::*;
