@@ -14,16 +14,16 @@
 //! [`write_scene`] writes `.glb` (one file) or `.gltf` (JSON, `<stem>.bin` and the images beside
 //! it), atomically. Everything is converted to glTF's Y-up frame here, and only here:
 //! a world point (x, y, z) becomes (x, z, -y), and numbers become `f32`.
-//! The document itself is built in [`gltf_writer`]; file handling lives in [`files`].
+//! The document itself is built in [`gltf`], phase by phase; file handling lives in [`files`].
 
 pub mod files;
-pub mod gltf_writer;
+pub mod gltf;
 
 use std::path::PathBuf;
 
 use glam::{DVec2, DVec3};
 
-pub use gltf_writer::{Format, write_scene};
+pub use gltf::{Format, write_scene};
 
 /// An encoded picture (a slide's image) to embed or write beside the glTF.
 #[derive(Clone, Debug)]
@@ -124,7 +124,7 @@ pub struct ExportLight {
     /// The point the spot is aimed at (the slide's centre M), world.
     pub aim: DVec3,
     /// Half-angle of the cone in radians, in (0, pi/2]; the inner cone is
-    /// [`gltf_writer::INNER_CONE_FRACTION`] of it.
+    /// [`gltf::INNER_CONE_FRACTION`] of it.
     pub outer_cone_rad: f64,
     /// Luminous intensity in candela, >= 0.
     pub intensity: f64,

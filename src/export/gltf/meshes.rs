@@ -1,0 +1,314 @@
+//! Meshes, in two steps: [`prepare`] checks one [`ExportMesh`] first-hand and converts it to
+//! what is written (glTF's Y-up frame, `f32`, degenerate triangles dropped, morph frames as
+//! deltas from the base positions); [`add_meshes`] writes each prepared mesh as one mesh of one
+//! primitive and one node, and collects the visibility keys the animation will need.
+
+use std::collections::BTreeMap;
+
+use glam::DVec3;
+use gltf_json as json;
+use json::validation::Checked::Valid;
+use json::{Index, buffer, mesh};
+
+use super::super::{ExportError, ExportMaterial, ExportMesh, WriteStats};
+use super::buffer::{Builder, SHARE_MORPH, f32_of, non_finite, raw, vec3_f32};
+use super::{NodeKind, NodeMap, to_gltf};
+
+/// A mesh that passed the checks, converted to what is written.
+pub(super) struct Prepared<'a> {
+    pub(super) src: &'a ExportMesh,
+    positions: Vec<[f32; 3]>,
+    normals: Vec<[f32; 3]>,
+    uvs: Option<Vec<[f32; 2]>>,
+    colors: Option<Vec<[f32; 3]>>,
+    triangles: Vec<[u32; 3]>,
+    morph_deltas: Vec<Vec<[f32; 3]>>,
+}
+
+/// A mesh node's visibility keys: node, name, keys.
+pub(super) type VisibilityKeys<'a> = (Index<json::Node>, &'a str, &'a [(f64, bool)]);
+
+/// Checks mesh `m` and converts it; `Ok(None)` when no triangle is left (the mesh is then listed
+/// in `stats.skipped_meshes`). Degenerate triangles are counted in `stats.dropped_triangles`.
+pub(super) fn prepare<'a>(
+    m: &'a ExportMesh,
+    image_count: usize,
+    stats: &mut WriteStats,
+) -> Result<Option<Prepared<'a>>, ExportError> {
+    check_lengths(m)?;
+    check_material(m, image_count)?;
+    let n = m.positions.len();
+    if n as u64 >= u32::MAX as u64 {
+        return Err(ExportError::TooLarge {
+            what: format!("mesh {:?} has {n} vertices", m.name),
+        });
+    }
+    let triangles = kept_triangles(m, stats)?;
+    // Numbers are checked even for a mesh that is then skipped: bad input is bad input.
+    let name = m.name.as_str();
+    let base: Vec<DVec3> = m.positions.iter().map(|&p| to_gltf(p)).collect();
+    let positions = base
+        .iter()
+        .enumerate()
+        .map(|(i, &p)| vec3_f32(p).ok_or_else(|| non_finite(name, "positions", i)))
+        .collect::<Result<Vec<_>, _>>()?;
+    let normals = m
+        .normals
+        .iter()
+        .enumerate()
+        .map(|(i, &v)| {
+            let u = v.try_normalize().ok_or(ExportError::ZeroNormal {
+                mesh: name.to_owned(),
+                index: i,
+            })?;
+            vec3_f32(to_gltf(u)).ok_or_else(|| non_finite(name, "normals", i))
+        })
+        .collect::<Result<Vec<_>, _>>()?;
+    let uvs = m.uvs.as_ref().map(|uv| uvs_f32(name, uv)).transpose()?;
+    let colors = m.colors.as_ref().map(|c| colors_f32(name, c)).transpose()?;
+    let morph_deltas = morph_deltas(m, &base)?;
+    if triangles.is_empty() {
+        stats.skipped_meshes.push(m.name.clone());
+        return Ok(None);
+    }
+    Ok(Some(Prepared {
+        src: m,
+        positions,
+        normals,
+        uvs,
+        colors,
+        triangles,
+        morph_deltas,
+    }))
+}
+
+/// Every attribute and morph frame has one entry per position.
+fn check_lengths(m: &ExportMesh) -> Result<(), ExportError> {
+    let n = m.positions.len();
+    let mismatch = |attribute: String, found: usize| ExportError::LengthMismatch {
+        mesh: m.name.clone(),
+        attribute,
+        expected: n,
+        found,
+    };
+    if m.normals.len() != n {
+        return Err(mismatch("normals".into(), m.normals.len()));
+    }
+    if let Some(uv) = &m.uvs {
+        if uv.len() != n {
+            return Err(mismatch("uvs".into(), uv.len()));
+        }
+    }
+    if let Some(c) = &m.colors {
+        if c.len() != n {
+            return Err(mismatch("colors".into(), c.len()));
+        }
+    }
+    for (k, f) in m.morph_frames.iter().enumerate() {
+        if f.len() != n {
+            return Err(mismatch(format!("morph frame {k}"), f.len()));
+        }
+    }
+    Ok(())
+}
+
+/// A textured mesh names an image there is and has UVs; a plain colour is in 0..=1.
+fn check_material(m: &ExportMesh, image_count: usize) -> Result<(), ExportError> {
+    match m.material {
+        ExportMaterial::Textured { image } => {
+            if image >= image_count {
+                return Err(ExportError::NoSuchImage {
+                    mesh: m.name.clone(),
+                    image,
+                    count: image_count,
+                });
+            }
+            if m.uvs.is_none() {
+                return Err(ExportError::MissingUvs {
+                    mesh: m.name.clone(),
+                });
+            }
+        }
+        ExportMaterial::Plain { base_color } => {
+            if !base_color.iter().all(|c| (0.0..=1.0).contains(c)) {
+                return Err(ExportError::BadColor {
+                    mesh: m.name.clone(),
+                    color: base_color,
+                });
+            }
+        }
+    }
+    Ok(())
+}
+
+/// The triangles to write: every index in range (else an error), those that repeat a vertex
+/// dropped and counted.
+fn kept_triangles(m: &ExportMesh, stats: &mut WriteStats) -> Result<Vec<[u32; 3]>, ExportError> {
+    let n = m.positions.len();
+    let mut triangles = Vec::with_capacity(m.triangles.len());
+    for (t, tri) in m.triangles.iter().enumerate() {
+        if let Some(&index) = tri.iter().find(|&&i| i as usize >= n) {
+            return Err(ExportError::IndexOutOfRange {
+                mesh: m.name.clone(),
+                triangle: t,
+                index,
+                vertex_count: n,
+            });
+        }
+        if tri[0] == tri[1] || tri[1] == tri[2] || tri[0] == tri[2] {
+            stats.dropped_triangles += 1;
+        } else {
+            triangles.push(*tri);
+        }
+    }
+    Ok(triangles)
+}
+
+/// TEXCOORD_0 as `f32`.
+fn uvs_f32(name: &str, uv: &[glam::DVec2]) -> Result<Vec<[f32; 2]>, ExportError> {
+    uv.iter()
+        .enumerate()
+        .map(|(i, w)| {
+            f32_of(w.x)
+                .zip(f32_of(w.y))
+                .map(|(a, b)| [a, b])
+                .ok_or_else(|| non_finite(name, "uvs", i))
+        })
+        .collect()
+}
+
+/// COLOR_0: the shading g, clamped to 0..=1, as grey RGB.
+fn colors_f32(name: &str, c: &[f64]) -> Result<Vec<[f32; 3]>, ExportError> {
+    c.iter()
+        .enumerate()
+        .map(|(i, &g)| {
+            if g.is_nan() {
+                return Err(non_finite(name, "colors", i));
+            }
+            let g = g.clamp(0.0, 1.0) as f32;
+            Ok([g, g, g])
+        })
+        .collect()
+}
+
+/// Each morph frame as deltas from the base positions `base` (glTF frame).
+fn morph_deltas(m: &ExportMesh, base: &[DVec3]) -> Result<Vec<Vec<[f32; 3]>>, ExportError> {
+    let mut morph_deltas = Vec::with_capacity(m.morph_frames.len());
+    for (k, frame) in m.morph_frames.iter().enumerate() {
+        let what = format!("morph frame {k}");
+        let d = frame
+            .iter()
+            .zip(base)
+            .enumerate()
+            .map(|(i, (&p, &b))| {
+                vec3_f32(to_gltf(p) - b).ok_or_else(|| non_finite(&m.name, &what, i))
+            })
+            .collect::<Result<Vec<_>, _>>()?;
+        morph_deltas.push(d);
+    }
+    Ok(morph_deltas)
+}
+
+/// Writes every prepared mesh and its node (with the material `material_of` gives it), records
+/// the nodes in `node_of`, and returns the visibility keys of those that have them.
+pub(super) fn add_meshes<'a>(
+    b: &mut Builder,
+    prepared: &[Prepared<'a>],
+    material_of: &[(ExportMaterial, Index<json::Material>)],
+    node_of: &mut NodeMap<'a>,
+) -> Result<Vec<VisibilityKeys<'a>>, ExportError> {
+    let mut visibility: Vec<VisibilityKeys<'a>> = Vec::new();
+    for p in prepared {
+        let m = p.src;
+        let material = material_of
+            .iter()
+            .find(|(mm, _)| *mm == m.material)
+            .map(|(_, i)| *i);
+        let mesh_idx = add_mesh(b, p, material)?;
+        let keys = m.visibility.as_deref().filter(|k| !k.is_empty());
+        let scale = match keys {
+            Some(k) if !k[0].1 => Some([0.0, 0.0, 0.0]),
+            _ => None,
+        };
+        let extras = match &m.extras {
+            Some(v) => Some(raw(v)?),
+            None => None,
+        };
+        let node = b.root.push(json::Node {
+            mesh: Some(mesh_idx),
+            name: Some(m.name.clone()),
+            scale,
+            extras,
+            ..Default::default()
+        });
+        let targets = p.morph_deltas.len();
+        node_of.insert(&m.name, (node, NodeKind::Mesh { targets }));
+        if let Some(k) = keys {
+            visibility.push((node, &m.name, k));
+        }
+    }
+    Ok(visibility)
+}
+
+/// The glTF mesh of one prepared mesh: its attributes, indices and morph targets (named
+/// `frame <k>` in the mesh's extras, default weights one-hot at frame 0).
+fn add_mesh(
+    b: &mut Builder,
+    p: &Prepared<'_>,
+    material: Option<Index<json::Material>>,
+) -> Result<Index<json::Mesh>, ExportError> {
+    let mut attributes = BTreeMap::new();
+    let vb = Some(buffer::Target::ArrayBuffer);
+    attributes.insert(
+        Valid(mesh::Semantic::Positions),
+        b.floats(&p.positions, vb, true),
+    );
+    attributes.insert(
+        Valid(mesh::Semantic::Normals),
+        b.floats(&p.normals, vb, false),
+    );
+    if let Some(uv) = &p.uvs {
+        attributes.insert(Valid(mesh::Semantic::TexCoords(0)), b.floats(uv, vb, false));
+    }
+    if let Some(c) = &p.colors {
+        attributes.insert(Valid(mesh::Semantic::Colors(0)), b.floats(c, vb, false));
+    }
+    let indices = b.indices(&p.triangles, p.positions.len());
+    let targets = (!p.morph_deltas.is_empty()).then(|| {
+        p.morph_deltas
+            .iter()
+            .map(|d| mesh::MorphTarget {
+                positions: Some(b.shared_floats(SHARE_MORPH, d, vb, true)),
+                normals: None,
+                tangents: None,
+            })
+            .collect::<Vec<_>>()
+    });
+    let n_targets = p.morph_deltas.len();
+    let (weights, mesh_extras) = if n_targets > 0 {
+        let names: Vec<String> = (0..n_targets).map(|k| format!("frame {k}")).collect();
+        let mut w = vec![0.0f32; n_targets];
+        w[0] = 1.0;
+        (
+            Some(w),
+            Some(raw(&serde_json::json!({ "targetNames": names }))?),
+        )
+    } else {
+        (None, None)
+    };
+    Ok(b.root.push(json::Mesh {
+        extensions: None,
+        extras: mesh_extras,
+        name: Some(p.src.name.clone()),
+        primitives: vec![json::mesh::Primitive {
+            attributes,
+            extensions: None,
+            extras: None,
+            indices: Some(indices),
+            material,
+            mode: Valid(mesh::Mode::Triangles),
+            targets,
+        }],
+        weights,
+    }))
+}
