@@ -1,5 +1,12 @@
 //! One whole bake: scene in, glTF file out, with a report of what each item measured.
 //!
+//! [`bake_scene`] poses every frame and builds the document: the eye and the
+//! lamps with their tracks, the slides' images, the untextured surfaces, then one loop over the
+//! scene's baked items ([`Scene::items`]): each item is baked at every frame when it moves
+//! ([`Item::moves`]), else once, and its frames are written with the cheapest encoding
+//! ([`crate::export::encode`]). What differs between the kinds of item is only which bake runs on
+//! which inputs (`ClipInputs`).
+//!
 //! Errors are split the way the command line reports them: bad input (the scene, its images and
 //! meshes, the output path) against internal failures (writing the file).
 
@@ -12,13 +19,17 @@ use crate::bake::illusion::{IllusionInput, bake_illusion_clip};
 use crate::bake::projection::{ProjectionInput, bake_projection, bake_projection_clip};
 use crate::bake::reflection::{ReflectionInput, bake_reflection_clip};
 use crate::bake::{BakeStats, BakedMesh};
+use crate::export::encode::encode_item;
 use crate::export::{
     ExportCamera, ExportError, ExportImage, ExportLight, ExportMaterial, ExportMesh, ExportScene,
-    MorphTrack, NodeTrack, write_scene,
+    NodeTrack, write_scene,
 };
 use crate::progress::{Progress, Silent};
+use crate::scene::item::{Item, ItemKind};
 use crate::scene::pose::Pose;
-use crate::scene::{Scalar, Scene, SceneError};
+use crate::scene::{Scene, SceneError};
+
+pub use crate::export::encode::Encoding;
 use rayon::prelude::*;
 
 /// Why a bake failed.
@@ -199,13 +210,9 @@ pub fn projection_input_watched<'a>(
     }
 }
 
-/// The node name of projection `index`: `projection:<projector>:<surface>`.
+/// The node name of projection `index`: `projection:<projector>:<surface>` ([`Item::node_name`]).
 pub fn projection_node(scene: &Scene, index: usize) -> String {
-    let p = &scene.projections[index];
-    format!(
-        "projection:{}:{}",
-        scene.projectors[p.projector].name, scene.surfaces[p.surface].name
-    )
+    Item::projection(scene, index).node_name().to_owned()
 }
 
 /// Bakes every projection of one pose: node name, mesh, and the index of the slide it shows.
@@ -221,115 +228,6 @@ pub fn bake_projections(
             (projection_node(scene, i), mesh, slide)
         })
         .collect()
-}
-
-/// How one baked item is written (design.md, "Animation encodings").
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum Encoding {
-    /// Nothing changes: written once.
-    Still,
-    /// Fixed triangles and UVs, moving vertices: POSITION morph targets, one per frame.
-    Morph,
-    /// Triangles or UVs change: one node per run of identical frames, switched by scale.
-    Flipbook,
-}
-
-impl Encoding {
-    pub fn name(self) -> &'static str {
-        match self {
-            Encoding::Still => "still",
-            Encoding::Morph => "morph targets",
-            Encoding::Flipbook => "flipbook",
-        }
-    }
-}
-
-/// Morph targets per mesh at most; longer clips are split into chunks switched by scale.
-pub const MAX_MORPH_TARGETS: usize = 200;
-
-/// Writes the frames of one item (`frames[i]` at `times[i]`) with the cheapest encoding that
-/// plays everywhere. Nodes are named `name` when one node carries the item, else
-/// `name/<first frame>` per node.
-fn encode_item(
-    export: &mut ExportScene,
-    name: &str,
-    frames: Vec<ExportMesh>,
-    times: &[f64],
-) -> Encoding {
-    let n = frames.len();
-    let same_topology = |a: &ExportMesh, b: &ExportMesh| {
-        a.triangles == b.triangles && a.uvs == b.uvs && a.positions.len() == b.positions.len()
-    };
-    if n == 1
-        || frames
-            .iter()
-            .all(|f| f.positions == frames[0].positions && same_topology(f, &frames[0]))
-    {
-        let mut mesh = frames.into_iter().next().expect("one frame at least");
-        mesh.name = name.to_string();
-        export.meshes.push(mesh);
-        return Encoding::Still;
-    }
-    let end = times.last().copied().unwrap_or(0.0);
-    let visibility = |a: usize, b: usize| -> Vec<(f64, bool)> {
-        let mut keys = Vec::new();
-        if a > 0 {
-            keys.push((0.0, false));
-        }
-        keys.push((times[a], true));
-        if b < n {
-            keys.push((times[b], false));
-        } else if end > times[a] && keys.len() == 1 {
-            keys.push((end, true));
-        }
-        keys
-    };
-    if frames.iter().all(|f| same_topology(f, &frames[0])) {
-        let chunks = n.div_ceil(MAX_MORPH_TARGETS);
-        let mut frames = frames;
-        for c in 0..chunks {
-            let (a, b) = (c * MAX_MORPH_TARGETS, ((c + 1) * MAX_MORPH_TARGETS).min(n));
-            let mut mesh = frames[a].clone();
-            mesh.name = if chunks == 1 {
-                name.to_string()
-            } else {
-                format!("{name}/{a}")
-            };
-            mesh.morph_frames = frames[a..b]
-                .iter_mut()
-                .map(|f| std::mem::take(&mut f.positions))
-                .collect();
-            mesh.positions = mesh.morph_frames[0].clone();
-            if chunks > 1 {
-                mesh.visibility = Some(visibility(a, b));
-            }
-            export.morph_tracks.push(MorphTrack {
-                mesh_name: mesh.name.clone(),
-                times: times[a..b].to_vec(),
-            });
-            export.meshes.push(mesh);
-        }
-        return Encoding::Morph;
-    }
-    let mut a = 0;
-    let mut frames = frames.into_iter().enumerate().peekable();
-    while let Some((i, mut mesh)) = frames.next() {
-        let mut b = i + 1;
-        while let Some((_, next)) = frames.peek() {
-            if next.positions == mesh.positions && same_topology(next, &mesh) {
-                frames.next();
-                b += 1;
-            } else {
-                break;
-            }
-        }
-        debug_assert_eq!(a, i);
-        mesh.name = format!("{name}/{i}");
-        mesh.visibility = Some(visibility(i, b));
-        export.meshes.push(mesh);
-        a = b;
-    }
-    Encoding::Flipbook
 }
 
 /// A look-at track when the values change over the frames.
@@ -428,22 +326,82 @@ struct ItemSink<'a> {
 }
 
 impl ItemSink<'_> {
-    /// Writes the frames of baked item `node` (showing slide `slide`) and reports it.
-    fn add(&mut self, kind: &str, node: String, slide: usize, baked: &[BakedMesh]) {
+    /// Writes the frames `baked` of `item` and reports it.
+    fn add(&mut self, item: &Item, baked: &[BakedMesh]) {
+        let (kind, node) = (item.kind().name(), item.node_name());
         let stats = clip_stats(baked);
         let frames: Vec<ExportMesh> = baked
             .iter()
-            .map(|m| baked_mesh(kind, &node, m, slide, &stats))
+            .map(|m| baked_mesh(kind, node, m, item.slide(), &stats))
             .collect();
-        let encoding = encode_item(self.export, &node, frames, self.times);
+        let encoding = encode_item(self.export, node, frames, self.times);
         self.progress.item_done();
         self.items.push(ItemReport {
-            node,
+            node: node.to_owned(),
             stats,
             tolerance: self.tolerance,
             encoding,
             frames: baked.len(),
         });
+    }
+}
+
+/// The bake inputs of one item's frames, one per frame baked: what differs between the kinds.
+enum ClipInputs<'a> {
+    /// A projector's slide on a surface ([`bake_projection_clip`]).
+    Projection(Vec<ProjectionInput<'a>>),
+    /// A picture in a mirror ([`bake_reflection_clip`]).
+    Reflection(Vec<ReflectionInput<'a>>),
+    /// The cloud imitating a projection from the eye ([`bake_illusion_clip`]).
+    Illusion(Vec<IllusionInput<'a>>),
+}
+
+impl ClipInputs<'_> {
+    /// The inputs of `item` at each of `poses`; `None` for a reflection whose slide is not a
+    /// picture, which the scene check rules out. Projections tell `progress` their refinement.
+    fn new<'a>(
+        scene: &Scene,
+        item: &Item,
+        poses: &'a [Pose],
+        options: &BakeOptions,
+        progress: &'a dyn Progress,
+    ) -> Option<ClipInputs<'a>> {
+        Some(match item.kind() {
+            ItemKind::Projection(i) => ClipInputs::Projection(
+                poses
+                    .iter()
+                    .map(|p| projection_input_watched(scene, p, i, options, progress))
+                    .collect(),
+            ),
+            ItemKind::Reflection(i) => ClipInputs::Reflection(
+                poses
+                    .iter()
+                    .map(|p| reflection_input(scene, p, i, options))
+                    .collect::<Option<_>>()?,
+            ),
+            ItemKind::Illusion(i) => {
+                let def = &scene.illusions[i];
+                ClipInputs::Illusion(
+                    poses
+                        .iter()
+                        .map(|q| IllusionInput {
+                            projection: projection_input(scene, q, def.projection, options),
+                            view: q.eye,
+                            solver: def.solver,
+                        })
+                        .collect(),
+                )
+            }
+        })
+    }
+
+    /// Bakes the frames.
+    fn bake(&self) -> Vec<BakedMesh> {
+        match self {
+            ClipInputs::Projection(inputs) => bake_projection_clip(inputs),
+            ClipInputs::Reflection(inputs) => bake_reflection_clip(inputs),
+            ClipInputs::Illusion(inputs) => bake_illusion_clip(inputs),
+        }
     }
 }
 
@@ -488,9 +446,49 @@ fn build_export(
 ) -> (ExportScene, Vec<ItemReport>) {
     let encode_started = Instant::now();
     let mut compute = Duration::ZERO;
-    let pose = &poses[0];
     let times: Vec<f64> = poses.iter().map(|p| p.t).collect();
     let mut export = ExportScene::default();
+    add_eye(&mut export, poses, &times);
+    add_projectors(&mut export, scene, poses, &times);
+    add_images(&mut export, scene);
+    let items = scene.items();
+    let surfaces = if scene.output.surfaces {
+        scene.surfaces.len()
+    } else {
+        0
+    };
+    progress.start(items.len() + surfaces);
+    if scene.output.surfaces {
+        add_surfaces(&mut export, scene, poses, &times, progress, &mut compute);
+    }
+    let mut reports = Vec::new();
+    let mut sink = ItemSink {
+        export: &mut export,
+        items: &mut reports,
+        times: &times,
+        tolerance: scene.output.tolerance,
+        progress,
+    };
+    for item in &items {
+        // a still item is baked at the first frame only
+        let which: &[Pose] = if item.moves() { poses } else { &poses[..1] };
+        let Some(inputs) = ClipInputs::new(scene, item, which, options, progress) else {
+            continue;
+        };
+        progress.item(item.node_name(), which.len());
+        let baked = timed(&mut compute, || inputs.bake());
+        sink.add(item, &baked);
+    }
+    export.generator_extras =
+        Some(serde_json::json!({"slidecast": {"scene": scene.path.display().to_string()}}));
+    timings.compute += compute;
+    timings.encode += encode_started.elapsed().saturating_sub(compute);
+    (export, reports)
+}
+
+/// The camera `eye` at the first pose, and its track when it moves.
+fn add_eye(export: &mut ExportScene, poses: &[Pose], times: &[f64]) {
+    let pose = &poses[0];
     export.camera = Some(ExportCamera {
         name: "eye".into(),
         position: pose.eye.position,
@@ -503,12 +501,18 @@ fn build_export(
     });
     export.tracks.extend(track(
         "eye",
-        &times,
+        times,
         poses
             .iter()
             .map(|p| (p.eye.position, p.eye.target, p.eye.up))
             .collect(),
     ));
+}
+
+/// The spot light `projector:<name>` of each projector at the first pose, aimed at its slide's
+/// centre with a cone that covers the slide, and its track when it moves.
+fn add_projectors(export: &mut ExportScene, scene: &Scene, poses: &[Pose], times: &[f64]) {
+    let pose = &poses[0];
     for (i, (def, p)) in scene.projectors.iter().zip(&pose.projectors).enumerate() {
         let half_diagonal = 0.5 * DVec2::new(p.frame.width, p.frame.height).length();
         let name = format!("projector:{}", def.name);
@@ -529,8 +533,12 @@ fn build_export(
                 )
             })
             .collect();
-        export.tracks.extend(track(&name, &times, keys));
+        export.tracks.extend(track(&name, times, keys));
     }
+}
+
+/// Every slide's image, in the scene's order (materials refer to them by slide index).
+fn add_images(export: &mut ExportScene, scene: &Scene) {
     for s in &scene.slides {
         export.images.push(ExportImage {
             name: s.name.clone(),
@@ -540,114 +548,34 @@ fn build_export(
             height: s.image.rgba.height(),
         });
     }
-    let scene_size = pose
+}
+
+/// The untextured surfaces `surface:<name>` (each at every frame when it moves, else once).
+fn add_surfaces(
+    export: &mut ExportScene,
+    scene: &Scene,
+    poses: &[Pose],
+    times: &[f64],
+    progress: &dyn Progress,
+    compute: &mut Duration,
+) {
+    let scene_size = poses[0]
         .surfaces
         .iter()
         .fold(crate::geom::Aabb::EMPTY, |b, s| b.union(s.bounds()))
         .diagonal();
-    let mut items = Vec::new();
-    let surfaces = if scene.output.surfaces {
-        scene.surfaces.len()
-    } else {
-        0
-    };
-    progress.start(
-        scene.projections.len() + scene.illusions.len() + scene.reflections.len() + surfaces,
-    );
-    if scene.output.surfaces {
-        for (i, def) in scene.surfaces.iter().enumerate() {
-            let which: &[Pose] = if def.moves() { poses } else { &poses[..1] };
-            progress.item(&format!("surface:{}", def.name), which.len());
-            let frames: Vec<ExportMesh> = timed(&mut compute, || {
-                which
-                    .par_iter()
-                    .map(|p| surface_mesh(scene, p, i, scene_size))
-                    .collect()
-            });
-            encode_item(
-                &mut export,
-                &format!("surface:{}", def.name),
-                frames,
-                &times,
-            );
-            progress.item_done();
-        }
+    for (i, def) in scene.surfaces.iter().enumerate() {
+        let which: &[Pose] = if def.moves() { poses } else { &poses[..1] };
+        progress.item(&format!("surface:{}", def.name), which.len());
+        let frames: Vec<ExportMesh> = timed(compute, || {
+            which
+                .par_iter()
+                .map(|p| surface_mesh(scene, p, i, scene_size))
+                .collect()
+        });
+        encode_item(export, &format!("surface:{}", def.name), frames, times);
+        progress.item_done();
     }
-    let mut sink = ItemSink {
-        export: &mut export,
-        items: &mut items,
-        times: &times,
-        tolerance: scene.output.tolerance,
-        progress,
-    };
-    for i in 0..scene.projections.len() {
-        let def = &scene.projections[i];
-        let node = projection_node(scene, i);
-        let moves = scene.surfaces[def.surface].moves()
-            || scene.projector_moves(def.projector)
-            || def.brightness.moves();
-        let which: &[Pose] = if moves { poses } else { &poses[..1] };
-        progress.item(&node, which.len());
-        let inputs: Vec<ProjectionInput> = which
-            .iter()
-            .map(|p| projection_input_watched(scene, p, i, options, progress))
-            .collect();
-        let baked = timed(&mut compute, || bake_projection_clip(&inputs));
-        let slide = scene.projectors[def.projector].slide;
-        sink.add("projection", node, slide, &baked);
-    }
-    for i in 0..scene.reflections.len() {
-        let node = reflection_node(scene, i);
-        let which: &[Pose] = if reflection_moves(scene, i) {
-            poses
-        } else {
-            &poses[..1]
-        };
-        let inputs: Vec<ReflectionInput> = which
-            .iter()
-            .filter_map(|p| reflection_input(scene, p, i, options))
-            .collect();
-        if inputs.len() != which.len() {
-            continue; // the scene check makes every reflection's slide a picture
-        }
-        progress.item(&node, which.len());
-        let baked = timed(&mut compute, || bake_reflection_clip(&inputs));
-        sink.add("reflection", node, scene.reflections[i].slide, &baked);
-    }
-    // Illusions: the cloud of congruent slide triangles on the eye's rays (bake::illusion).
-    for def in &scene.illusions {
-        let p = &scene.projections[def.projection];
-        let node = format!(
-            "illusion:{}:{}",
-            scene.projectors[p.projector].name, scene.surfaces[p.surface].name
-        );
-        let moves = scene.surfaces[p.surface].moves()
-            || scene.projector_moves(p.projector)
-            || p.brightness.moves()
-            || poses.iter().any(|q| q.eye != pose.eye);
-        let which: &[Pose] = if moves { poses } else { &poses[..1] };
-        let inputs: Vec<IllusionInput> = which
-            .iter()
-            .map(|q| IllusionInput {
-                projection: projection_input(scene, q, def.projection, options),
-                view: q.eye,
-                solver: def.solver,
-            })
-            .collect();
-        progress.item(&node, which.len());
-        let baked = timed(&mut compute, || bake_illusion_clip(&inputs));
-        sink.add(
-            "illusion",
-            node,
-            scene.projectors[p.projector].slide,
-            &baked,
-        );
-    }
-    export.generator_extras =
-        Some(serde_json::json!({"slidecast": {"scene": scene.path.display().to_string()}}));
-    timings.compute += compute;
-    timings.encode += encode_started.elapsed().saturating_sub(compute);
-    (export, items)
 }
 
 /// The bake input of reflection `index` of `scene` at `pose`; `None` when its slide is not a
@@ -673,33 +601,6 @@ pub fn reflection_input<'a>(
         tolerance: scene.output.tolerance,
         refine: !options.no_refine,
     })
-}
-
-/// The node name of reflection `index`: `reflection:<slide>:<mirror>`.
-pub fn reflection_node(scene: &Scene, index: usize) -> String {
-    let r = &scene.reflections[index];
-    format!(
-        "reflection:{}:{}",
-        scene.slides[r.slide].name, scene.surfaces[r.mirror].name
-    )
-}
-
-/// Whether reflection `index` changes with time: its mirror, the eye's position (which, when not
-/// given, frames the surfaces), its picture, or its reflectance.
-pub fn reflection_moves(scene: &Scene, index: usize) -> bool {
-    let r = &scene.reflections[index];
-    let s = &scene.slides[r.slide];
-    let eye = match &scene.eye.position {
-        Some(p) => p.moves(),
-        None => scene.surfaces.iter().any(|s| s.moves()),
-    };
-    eye || scene.surfaces[r.mirror].moves()
-        || s.center.moves()
-        || s.normal.as_ref().is_some_and(|n| n.moves())
-        || s.up.moves()
-        || s.rotation.moves()
-        || s.size.iter().any(Scalar::moves)
-        || r.reflectance.moves()
 }
 
 /// The node extras scene-format.md promises: kind, triangles, measured error, and what else the
@@ -750,91 +651,4 @@ fn checked_poses(scene: &Scene) -> Result<Vec<Pose>, BakeError> {
         .into_par_iter()
         .map(|f| scene.pose(f))
         .collect::<Result<_, _>>()?)
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    fn mesh(triangles: Vec<[u32; 3]>, shift: f64) -> ExportMesh {
-        ExportMesh {
-            name: String::new(),
-            positions: vec![DVec3::new(shift, 0.0, 0.0), DVec3::X, DVec3::Y],
-            normals: vec![DVec3::Z; 3],
-            uvs: Some(vec![DVec2::ZERO, DVec2::X, DVec2::Y]),
-            colors: None,
-            triangles,
-            material: ExportMaterial::Plain {
-                base_color: [1.0; 4],
-            },
-            extras: None,
-            morph_frames: Vec::new(),
-            visibility: None,
-        }
-    }
-
-    fn times(n: usize) -> Vec<f64> {
-        (0..n).map(|i| i as f64 / 24.0).collect()
-    }
-
-    #[test]
-    fn identical_frames_are_written_once() {
-        let mut e = ExportScene::default();
-        let enc = encode_item(&mut e, "x", vec![mesh(vec![[0, 1, 2]], 0.0); 5], &times(5));
-        assert_eq!(enc, Encoding::Still);
-        assert_eq!(e.meshes.len(), 1);
-        assert!(e.morph_tracks.is_empty() && e.meshes[0].visibility.is_none());
-    }
-
-    #[test]
-    fn moving_vertices_become_morph_targets_in_chunks_of_at_most_200() {
-        let n = 450;
-        let frames: Vec<ExportMesh> = (0..n)
-            .map(|i| mesh(vec![[0, 1, 2]], i as f64 * 0.01))
-            .collect();
-        let mut e = ExportScene::default();
-        assert_eq!(encode_item(&mut e, "x", frames, &times(n)), Encoding::Morph);
-        let names: Vec<&str> = e.meshes.iter().map(|m| m.name.as_str()).collect();
-        assert_eq!(names, ["x/0", "x/200", "x/400"]);
-        assert_eq!(
-            e.meshes
-                .iter()
-                .map(|m| m.morph_frames.len())
-                .collect::<Vec<_>>(),
-            [200, 200, 50]
-        );
-        // chunk 2 is hidden until frame 200, shown until frame 400
-        assert_eq!(
-            e.meshes[1].visibility.as_deref(),
-            Some(&[(0.0, false), (200.0 / 24.0, true), (400.0 / 24.0, false)][..])
-        );
-        assert!(
-            (e.meshes[1].morph_frames[0][0].x - 2.0).abs() < 1e-12,
-            "chunk starts at its own frame"
-        );
-    }
-
-    #[test]
-    fn changing_triangles_become_a_flipbook_of_runs() {
-        let a = mesh(vec![[0, 1, 2]], 0.0);
-        let b = mesh(vec![[0, 2, 1]], 0.0);
-        let mut e = ExportScene::default();
-        let enc = encode_item(
-            &mut e,
-            "x",
-            vec![a.clone(), a.clone(), b.clone(), b, a],
-            &times(5),
-        );
-        assert_eq!(enc, Encoding::Flipbook);
-        let names: Vec<&str> = e.meshes.iter().map(|m| m.name.as_str()).collect();
-        assert_eq!(names, ["x/0", "x/2", "x/4"]);
-        assert_eq!(
-            e.meshes[0].visibility.as_deref(),
-            Some(&[(0.0, true), (2.0 / 24.0, false)][..])
-        );
-        assert_eq!(
-            e.meshes[2].visibility.as_deref(),
-            Some(&[(0.0, false), (4.0 / 24.0, true)][..])
-        );
-    }
 }

@@ -14,8 +14,11 @@
 //! [`write_scene`] writes `.glb` (one file) or `.gltf` (JSON, `<stem>.bin` and the images beside
 //! it), atomically. Everything is converted to glTF's Y-up frame here, and only here:
 //! a world point (x, y, z) becomes (x, z, -y), and numbers become `f32`.
-//! The document itself is built in [`gltf`], phase by phase; file handling lives in [`files`].
+//! [`encode`] chooses, per item, how its frames become meshes and tracks (a still, morph targets
+//! or a flipbook: [`encode::encode_item`]). The document itself is built in [`gltf`], phase by
+//! phase; file handling lives in [`files`].
 
+pub mod encode;
 pub mod files;
 pub mod gltf;
 

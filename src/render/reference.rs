@@ -9,7 +9,8 @@
 //! `g = brightness + |l . n| (1 - brightness)`. A reflection's map ([`ReflectionMap`]) is the
 //! mirror with the eye's ray reflected about the true normal into the picture plane, shaded by
 //! the reflectance. An illusion's triangles lie on no surface, so it has no map yet (its
-//! pixels are not compared); [`maps`] is where each kind registers.
+//! pixels are not compared); [`maps`] is where each kind registers, one map per item of
+//! [`Scene::items`] and under its node name.
 //!
 //! Rays are cast by the most exact method each surface supports (`exact` for degree <= 4 and
 //! meshes, else `robust`), whatever method the bake used.
@@ -20,8 +21,8 @@ use rayon::prelude::*;
 use super::{Camera, Item, Layer, Seen, Texture, paint, surface_shade, view_cosine};
 use crate::bake::projection::SAME_POINT_RELATIVE;
 use crate::geom::{Ray, SlideFrame};
-use crate::run::projection_node;
 use crate::scene::Scene;
+use crate::scene::item::ItemKind;
 use crate::scene::pose::Pose;
 use crate::surface::{IntersectMethod, PosedSurface, SurfacePoint};
 
@@ -147,42 +148,62 @@ impl ReferenceMap for ReflectionMap<'_> {
     }
 }
 
-/// The reference maps of every baked item of a scene at a pose, in the scene's order.
+/// The reference maps of every baked item of a scene at a pose, in the order of
+/// [`Scene::items`].
 pub fn maps<'a>(scene: &'a Scene, pose: &'a Pose) -> Vec<Box<dyn ReferenceMap + 'a>> {
     let mut out: Vec<Box<dyn ReferenceMap + 'a>> = Vec::new();
-    for (i, p) in scene.projections.iter().enumerate() {
-        let projector = &pose.projectors[p.projector];
-        out.push(Box::new(ProjectionMap {
-            item: Item {
-                name: projection_node(scene, i),
-                image: Some(scene.projectors[p.projector].slide),
-            },
-            surface: p.surface,
-            posed: &pose.surfaces[p.surface],
-            light: projector.light,
-            frame: projector.frame,
-            shadows: p.shadows,
-            brightness: p.brightness.expr.eval(&[pose.t]),
-        }));
-    }
-    for (i, r) in scene.reflections.iter().enumerate() {
-        let Some(Some(picture)) = pose.pictures.get(r.slide).copied() else {
-            continue; // the scene check makes every reflection's slide a picture
+    for baked in scene.items() {
+        let item = Item {
+            name: baked.node_name().to_owned(),
+            image: Some(baked.slide()),
         };
-        out.push(Box::new(ReflectionMap {
-            item: Item {
-                name: crate::run::reflection_node(scene, i),
-                image: Some(r.slide),
-            },
-            surface: r.mirror,
-            posed: &pose.surfaces[r.mirror],
-            eye: pose.eye.position,
-            picture,
-            reflectance: r.reflectance.expr.eval(&[pose.t]).clamp(0.0, 1.0),
-        }));
+        match baked.kind() {
+            ItemKind::Projection(i) => out.push(Box::new(projection_map(scene, pose, i, item))),
+            ItemKind::Reflection(i) => {
+                // the scene check makes every reflection's slide a picture
+                if let Some(map) = reflection_map(scene, pose, i, item) {
+                    out.push(Box::new(map));
+                }
+            }
+            // An illusion's triangles lie off every surface: its reference needs its own map kind.
+            ItemKind::Illusion(_) => {}
+        }
     }
-    // An illusion's triangles lie off every surface: its reference needs its own map kind.
     out
+}
+
+/// The map of projection `i` at `pose`, shown as `item`.
+fn projection_map<'a>(scene: &Scene, pose: &'a Pose, i: usize, item: Item) -> ProjectionMap<'a> {
+    let p = &scene.projections[i];
+    let projector = &pose.projectors[p.projector];
+    ProjectionMap {
+        item,
+        surface: p.surface,
+        posed: &pose.surfaces[p.surface],
+        light: projector.light,
+        frame: projector.frame,
+        shadows: p.shadows,
+        brightness: p.brightness.expr.eval(&[pose.t]),
+    }
+}
+
+/// The map of reflection `i` at `pose`, shown as `item`; `None` when its slide is not a picture.
+fn reflection_map<'a>(
+    scene: &Scene,
+    pose: &'a Pose,
+    i: usize,
+    item: Item,
+) -> Option<ReflectionMap<'a>> {
+    let r = &scene.reflections[i];
+    let picture = (*pose.pictures.get(r.slide)?)?;
+    Some(ReflectionMap {
+        item,
+        surface: r.mirror,
+        posed: &pose.surfaces[r.mirror],
+        eye: pose.eye.position,
+        picture,
+        reflectance: r.reflectance.expr.eval(&[pose.t]).clamp(0.0, 1.0),
+    })
 }
 
 /// Renders the exact reference of `maps` over the pose's true surfaces.

@@ -9,6 +9,7 @@ pub mod check;
 pub mod expr;
 pub mod image;
 pub mod interval;
+pub mod item;
 pub mod pose;
 pub mod raw;
 
