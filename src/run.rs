@@ -644,8 +644,10 @@ pub fn build_export_for(scene: &Scene, options: &BakeOptions) -> Result<ExportSc
     Ok(build_export(scene, &poses, options, &Silent, &mut Timings::default()).0)
 }
 
-/// Every frame's pose, after checking that every expression is finite at every frame.
+/// Every frame's pose, after checking that no two items share a node
+/// ([`Scene::check_unique_nodes`]) and that every expression is finite at every frame.
 fn checked_poses(scene: &Scene) -> Result<Vec<Pose>, BakeError> {
+    scene.check_unique_nodes()?;
     scene.check_frames()?;
     Ok((0..scene.output.frames)
         .into_par_iter()

@@ -328,3 +328,39 @@ fn zero_frames_and_non_positive_fps_are_named_with_their_line() {
         );
     }
 }
+
+#[test]
+fn two_items_written_as_one_node_are_bad_input_before_baking() {
+    // The same projector on the same surface twice: both would be "projection:lamp:sheet".
+    let twice = format!("{GOOD}[[projection]]\nprojector = \"lamp\"\nsurface = \"sheet\"\n");
+    assert_bad(
+        &twice,
+        22,
+        &[
+            "projection[1]",
+            "projection[0]",
+            "(line 18)",
+            "projection:lamp:sheet",
+        ],
+    );
+    // Names joined with ':' run together: lamp "a:b" on "c" and lamp "a" on "b:c".
+    let colons = format!(
+        "{GOOD}[[projector]]\nname = \"a:b\"\nlight = [0, -11, 10]\nslide = \"card\"\n\
+         [[projector]]\nname = \"a\"\nlight = [0, -11, 9]\nslide = \"card\"\n\
+         [[surface]]\nname = \"c\"\nkind = \"sphere\"\ncenter = [0, 0, 0]\nradius = 1\n\
+         [[surface]]\nname = \"b:c\"\nkind = \"sphere\"\ncenter = [0, 0, 4]\nradius = 1\n\
+         [[projection]]\nprojector = \"a:b\"\nsurface = \"c\"\n\
+         [[projection]]\nprojector = \"a\"\nsurface = \"b:c\"\n"
+    );
+    assert_bad(
+        &colons,
+        43,
+        &[
+            "projection[2]",
+            "projection[1]",
+            "(line 40)",
+            "projection:a:b:c",
+            "run together",
+        ],
+    );
+}

@@ -12,9 +12,12 @@
 //! frame (the frames are then identical and written as a still, design.md).
 //!
 //! [`Scene::items`] lists the items in the order they are baked and written: the projections,
-//! then the reflections, then the illusions, each in file order.
+//! then the reflections, then the illusions, each in file order. Node names join scene names with
+//! `:`, so two items can be written as one node (two tables with the same projector and surface,
+//! or projector `a:b` on surface `c` and projector `a` on surface `b:c`);
+//! [`Scene::check_unique_nodes`] finds that before anything is baked.
 
-use super::{Scene, SlideDef};
+use super::{Scene, SceneError, SlideDef};
 
 /// Which table an item comes from, with its index in that table (0-based, file order).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -109,6 +112,8 @@ fn picture_moves(s: &SlideDef) -> bool {
 #[derive(Clone, Debug, PartialEq, Eq)]
 pub struct Item {
     kind: ItemKind,
+    /// The scene names its node joins, after the kind: `[projector, surface]`, `[slide, mirror]`.
+    names: Vec<String>,
     node: String,
     slide: usize,
     line: usize,
@@ -195,6 +200,7 @@ impl Item {
         let moves = inputs.iter().any(|i| i.moves(scene));
         Item {
             kind,
+            names,
             node,
             slide,
             line,
@@ -247,6 +253,37 @@ impl Scene {
         let reflections = (0..self.reflections.len()).map(|i| Item::reflection(self, i));
         let illusions = (0..self.illusions.len()).map(|i| Item::illusion(self, i));
         projections.chain(reflections).chain(illusions).collect()
+    }
+
+    /// Bad input when two items would be written as one node: the error names the later
+    /// table's key and line and the earlier one's.
+    pub fn check_unique_nodes(&self) -> Result<(), SceneError> {
+        let items = self.items();
+        for (k, later) in items.iter().enumerate() {
+            if let Some(earlier) = items[..k].iter().find(|e| e.node == later.node) {
+                let colon = [earlier, later]
+                    .iter()
+                    .any(|i| i.names.iter().any(|n| n.contains(':')));
+                let why = if colon {
+                    " (its names are joined with ':', and a ':' in a name makes them run together)"
+                } else {
+                    ""
+                };
+                return Err(SceneError::Invalid {
+                    path: self.path.clone(),
+                    line: later.line,
+                    key: later.key(),
+                    message: format!(
+                        "is written as node \"{}\", as `{}` (line {}) is{why}; each baked item \
+                         needs a node of its own",
+                        later.node,
+                        earlier.key(),
+                        earlier.line
+                    ),
+                });
+            }
+        }
+        Ok(())
     }
 }
 
@@ -420,6 +457,74 @@ projection = 0
         assert!(
             seen_moving > 6,
             "the test scenes hardly move: {seen_moving}"
+        );
+    }
+
+    #[test]
+    fn two_tables_written_as_one_node_are_bad_input_naming_both() {
+        let twice = "[[projection]]\nprojector = \"lamp\"\nsurface = \"sheet\"\n";
+        let s = scene("0", "[10, -10, 5]", &format!("{twice}{twice}"));
+        let e = s.check_unique_nodes().unwrap_err().to_string();
+        assert!(
+            e.contains("projection[1]")
+                && e.contains("projection[0]")
+                && e.contains("projection:lamp:sheet"),
+            "{e}"
+        );
+        // both lines: the second table's first, the first table's in the message
+        let first = s.projections[0].line;
+        let second = s.projections[1].line;
+        assert!(first < second, "{first} {second}");
+        assert!(
+            e.starts_with(&format!("t.toml:{second}:")) && e.contains(&format!("(line {first})")),
+            "{e}"
+        );
+        assert!(scene("0", "[10, -10, 5]", ALL).check_unique_nodes().is_ok());
+    }
+
+    #[test]
+    fn names_with_a_colon_can_run_together_and_are_caught() {
+        // projector "a:b" on surface "c" and projector "a" on surface "b:c": both
+        // "projection:a:b:c"
+        let text = r#"
+[[slide]]
+name = "card"
+size = [4, 3]
+center = [0, -6, 5.5]
+[[projector]]
+name = "a:b"
+light = [0, -11, 10]
+slide = "card"
+[[projector]]
+name = "a"
+light = [0, -11, 9]
+slide = "card"
+[[surface]]
+name = "c"
+kind = "sphere"
+center = [0, 0, 0]
+radius = 1
+[[surface]]
+name = "b:c"
+kind = "sphere"
+center = [0, 0, 4]
+radius = 1
+[[projection]]
+projector = "a:b"
+surface = "c"
+[[projection]]
+projector = "a"
+surface = "b:c"
+"#;
+        let s = parse_scene(text, Path::new("t.toml"), Path::new(".")).unwrap();
+        let names: Vec<String> = s.items().iter().map(|i| i.node_name().to_owned()).collect();
+        assert_eq!(names, ["projection:a:b:c", "projection:a:b:c"]);
+        let e = s.check_unique_nodes().unwrap_err().to_string();
+        assert!(
+            e.contains("projection[1]")
+                && e.contains("projection[0]")
+                && e.contains("run together"),
+            "{e}"
         );
     }
 }
