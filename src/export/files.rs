@@ -115,7 +115,7 @@ impl Drop for Staging {
 
 /// Pads `bytes` with `fill` to a multiple of 4.
 pub fn pad4(bytes: &mut Vec<u8>, fill: u8) {
-    while bytes.len() % 4 != 0 {
+    while !bytes.len().is_multiple_of(4) {
         bytes.push(fill);
     }
 }
