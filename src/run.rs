@@ -638,7 +638,7 @@ pub fn load(path: Option<&Path>) -> Result<Scene, SceneError> {
 }
 
 /// The document a bake of `scene` would write, without writing it (for `slidecast render` and
-/// the sweep): the same checks as [`bake_scene`], every frame posed, [`build_export`]'s meshes.
+/// the sweep): the same checks as [`bake_scene`], every frame posed, `build_export`'s meshes.
 pub fn build_export_for(scene: &Scene, options: &BakeOptions) -> Result<ExportScene, BakeError> {
     let poses = checked_poses(scene)?;
     Ok(build_export(scene, &poses, options, &Silent, &mut Timings::default()).0)

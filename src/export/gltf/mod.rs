@@ -21,20 +21,20 @@
 //!   Camera and light tracks are LINEAR translation and rotation, consecutive quaternions in
 //!   one hemisphere (`q_i . q_{i-1} >= 0`) so the slerp between keys takes the short way.
 //!
-//! The document is built in phases, one module each, in the order [`build`] runs them (which is
+//! The document is built in phases, one module each, in the order `build` runs them (which is
 //! the order of the document's arrays and of the binary buffer, so it is part of the output):
 //!
-//! 1. check: node names unique; every mesh checked and converted ([`meshes::prepare`]);
-//! 2. [`textures`]: the images the written meshes use, their textures, one sampler;
-//! 3. [`materials`]: one per distinct material;
-//! 4. [`camera`]: the eye's camera and node;
-//! 5. [`lights`]: the lamps' spot lights and nodes;
-//! 6. [`meshes`]: each mesh and its node ([`meshes::add_meshes`]);
-//! 7. [`animation`]: the `bake` animation;
+//! 1. check: node names unique; every mesh checked and converted (`meshes::prepare`);
+//! 2. `textures`: the images the written meshes use, their textures, one sampler;
+//! 3. `materials`: one per distinct material;
+//! 4. `camera`: the eye's camera and node;
+//! 5. `lights`: the lamps' spot lights and nodes;
+//! 6. `meshes`: each mesh and its node (`meshes::add_meshes`);
+//! 7. `animation`: the `bake` animation;
 //! 8. finish: the buffer, the scene of all nodes, the asset.
 //!
-//! [`buffer`] holds the document under construction ([`buffer::Builder`]): views, accessors,
-//! the `f32` conversions every phase uses.
+//! `buffer` holds the document under construction (`buffer::Builder`): views, accessors, the
+//! `f32` conversions every phase uses.
 
 mod animation;
 mod buffer;
