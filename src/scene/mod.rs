@@ -7,6 +7,7 @@
 
 pub mod check;
 pub mod image;
+pub mod item;
 pub mod pose;
 pub mod raw;
 
