@@ -313,7 +313,10 @@ fn zero_frames_and_non_positive_fps_are_named_with_their_line() {
 #[test]
 fn two_items_written_as_one_node_are_bad_input_before_baking() {
     // The same projector on the same surface twice: both would be "projection:lamp:sheet".
-    let twice = format!("{GOOD}[[projection]]\nprojector = \"lamp\"\nsurface = \"sheet\"\n");
+    let twice = format!(
+        "{}[[projection]]\nprojector = \"lamp\"\nsurface = \"sheet\"\n",
+        good()
+    );
     assert_bad(
         &twice,
         22,
@@ -326,12 +329,13 @@ fn two_items_written_as_one_node_are_bad_input_before_baking() {
     );
     // Names joined with ':' run together: lamp "a:b" on "c" and lamp "a" on "b:c".
     let colons = format!(
-        "{GOOD}[[projector]]\nname = \"a:b\"\nlight = [0, -11, 10]\nslide = \"card\"\n\
+        "{}[[projector]]\nname = \"a:b\"\nlight = [0, -11, 10]\nslide = \"card\"\n\
          [[projector]]\nname = \"a\"\nlight = [0, -11, 9]\nslide = \"card\"\n\
          [[surface]]\nname = \"c\"\nkind = \"sphere\"\ncenter = [0, 0, 0]\nradius = 1\n\
          [[surface]]\nname = \"b:c\"\nkind = \"sphere\"\ncenter = [0, 0, 4]\nradius = 1\n\
          [[projection]]\nprojector = \"a:b\"\nsurface = \"c\"\n\
-         [[projection]]\nprojector = \"a\"\nsurface = \"b:c\"\n"
+         [[projection]]\nprojector = \"a\"\nsurface = \"b:c\"\n",
+        good()
     );
     assert_bad(
         &colons,

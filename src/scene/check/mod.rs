@@ -23,10 +23,10 @@ use std::sync::Arc;
 use glam::DVec3;
 use toml::Spanned;
 
-use crate::math::expr::Expr;
 use super::image::{load_image, test_card};
 use super::raw::*;
 use super::*;
+use crate::math::expr::Expr;
 use crate::surface::mesh_io::load_mesh;
 
 /// Why a scene cannot be baked. All variants are bad input (exit code 2).
