@@ -219,7 +219,7 @@ fn screen_gltf() -> String {
     nrm.iter().for_each(|x| buf.extend(x.to_le_bytes()));
     let idx_off = buf.len();
     idx.iter().for_each(|x| buf.extend(x.to_le_bytes()));
-    while buf.len() % 4 != 0 {
+    while !buf.len().is_multiple_of(4) {
         buf.push(0);
     }
     let nvert = (nu + 1) * (nv + 1);

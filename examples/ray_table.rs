@@ -48,6 +48,15 @@ fn reference(s: &PosedSurface, ray: &Ray, implicit: &dyn Fn(glam::DVec3) -> f64)
     None
 }
 
+/// One row group of the table: the surface's name, its index in the scene, its implicit
+/// function (zero on the surface, for the reference hits) and the methods to time.
+type Case<'a> = (
+    &'a str,
+    usize,
+    &'a dyn Fn(glam::DVec3) -> f64,
+    &'a [IntersectMethod],
+);
+
 fn main() {
     let scene = parse_scene(SCENE, Path::new("rays.toml"), Path::new(".")).expect("scene");
     let pose = scene.pose(0).expect("pose");
@@ -84,7 +93,7 @@ fn main() {
         let radial = (q - a * along).length();
         (radial - 3.2).powi(2) + along * along - 1.1 * 1.1
     };
-    let cases: [(&str, usize, &dyn Fn(glam::DVec3) -> f64, &[IntersectMethod]); 3] = [
+    let cases: [Case; 3] = [
         (
             "graph",
             0,

@@ -262,6 +262,6 @@ mod tests {
     fn march_2003_overshoots_by_less_than_a_step() {
         let g = |s: f64| Some(1.7 - s);
         let s = march_2003(g, 1.0, 2.0, (0.0, 10.0)).unwrap();
-        assert!(s >= 1.7 && s < 1.7 + 1.0 / 40.0 + 1e-12, "{s}");
+        assert!((1.7..1.7 + 1.0 / 40.0 + 1e-12).contains(&s), "{s}");
     }
 }

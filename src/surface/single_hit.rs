@@ -131,7 +131,7 @@ pub fn prove_graph(
     y: [f64; 2],
     bounds: impl Fn(Interval, Interval) -> [Interval; 3],
 ) -> Option<SingleHit> {
-    if !(x[0] < x[1] && y[0] < y[1]) || !lamp.is_finite() {
+    if !(x[0] < x[1] && y[0] < y[1] && lamp.is_finite()) {
         return None;
     }
     let (x, y) = under_window(lamp, window, x, y, &bounds)?;
