@@ -307,7 +307,7 @@ fn stress_lambda_twist_million() {
 
 /// The quartic route works in the raw depth-ratio coordinates (no small-angle
 /// preconditioning) and its elimination squares the conditioning: on this seed it finds the
-/// true depths in 991 781 of 10⁶ instances (misses concentrate on slivers and strongly
+/// true depths in 991 682 of 10⁶ instances (misses concentrate on slivers and strongly
 /// obtuse triangles seen from far away, i.e. narrow ray pyramids). Asserted: at least
 /// [`QUARTIC_MIN_FOUND`], never a non-solution (outputs pass the same residual filter as the
 /// default), never NaN.
