@@ -49,11 +49,10 @@ fn solve_avx2(a: DVec3, b: DVec3, c: DVec3, ab: f64, bc: f64, ca: f64) -> P3pSol
 #[inline(always)]
 fn solve(a: DVec3, b: DVec3, c: DVec3, ab: f64, bc: f64, ca: f64) -> P3pSolutions {
     let mut out = P3pSolutions::default();
-    let Some(given) = Problem::new(a, b, c, ab, bc, ca) else {
+    let Some(pb) = Problem::new_longest_first(a, b, c, ab, bc, ca) else {
         return out;
     };
-    let pb = given.longest_first();
-    let Some(pencil) = Pencil::new(&pb, given.longest) else {
+    let Some(pencil) = Pencil::new(&pb) else {
         return out;
     };
     // (no closures here: they would not be inlined into the AVX2 build)
@@ -86,17 +85,17 @@ struct Pencil {
     /// `flip`) in `γ` for `γ D₁ + D₂`.
     cubic: [f64; 4],
     flip: bool,
-    /// The relabelling of the problem (see [`Problem::longest_first`]): outputs are rotated
-    /// back by it.
+    /// The relabelling of the problem (see [`Problem::new_longest_first`]): outputs are
+    /// rotated back by it.
     rotation: usize,
 }
 
 impl Pencil {
     /// `None` when all three rays coincide (no finite solution).
     #[inline(always)]
-    fn new(pb: &Problem, rotation: usize) -> Option<Self> {
+    fn new(pb: &Problem) -> Option<Self> {
         // Generators pivoting on the longest side, `ab` after the relabelling
-        // (`Problem::longest_first`): D₁ = s_bc M_ab − s_ab M_bc, D₂ = s_ca M_ab − s_ab M_ca.
+        // (`Problem::new_longest_first`): D₁ = s_bc M_ab − s_ab M_bc, D₂ = s_ca M_ab − s_ab M_ca.
         let lam1 = [pb.s[1], -pb.s[0], 0.0];
         let lam2 = [pb.s[2], 0.0, -pb.s[0]];
         let kmax = fmax(fmax(pb.k[0], pb.k[1]), pb.k[2]);
@@ -121,7 +120,7 @@ impl Pencil {
             pre,
             cubic,
             flip,
-            rotation,
+            rotation: pb.rotation,
         })
     }
 
@@ -258,8 +257,10 @@ impl Pencil {
                 & (x + y + z <= f64::MAX);
             (sol[0][i], sol[1][i], sol[2][i]) = (x, y, z);
         }
+        // (`out` is empty here, it runs once per solve; starting from `out.len` rather than 0
+        // keeps the compiler from specialising the loop below into branches)
         debug_assert!(out.is_empty());
-        let mut len = 0;
+        let mut len = out.len;
         for i in 0..4 {
             // written unconditionally, kept by advancing the length (no branch)
             let slot = len.min(MAX_SOLUTIONS - 1); // len ≤ i ≤ 3: the bound is for the compiler
@@ -271,7 +272,7 @@ impl Pencil {
             out.res[slot] = r[i];
             len += take[i] as usize;
         }
-        out.len = len;
+        out.len = len.min(MAX_SOLUTIONS);
     }
 
     /// Every real root of the cubic, the member that is most clearly a pair of real planes
@@ -496,9 +497,8 @@ mod tests {
         let mut rng = SplitMix64::new(0xFA11);
         for _ in 0..5_000 {
             let ([a, b, c], [ab, bc, ca], depths) = instance(&mut rng);
-            let given = Problem::new(a, b, c, ab, bc, ca).unwrap();
-            let pb = given.longest_first();
-            let pencil = Pencil::new(&pb, given.longest).unwrap();
+            let pb = Problem::new_longest_first(a, b, c, ab, bc, ca).unwrap();
+            let pencil = Pencil::new(&pb).unwrap();
             let mut out = P3pSolutions::default();
             pencil.solve_fallback(&pb, &mut out);
             out.dedupe_and_sort();

@@ -49,24 +49,20 @@ pub(super) struct Problem {
     /// largest side itself when that is subnormal or within a factor 2 of `f64::MAX`), so that
     /// normalising and scaling back are exact.
     pub scale: f64,
-    /// Index of the largest side.
-    pub longest: usize,
+    /// The relabelling applied (see [`Self::new_longest_first`]; 0 for [`Self::new`]).
+    pub rotation: usize,
 }
 
 // Data-dependent choices below index small arrays (a load from a computed address) rather
 // than `if`: the compiler may turn a floating-point `if` into a branch, mispredicted about half
 // the time on such choices.
 
-/// `v` rotated by `r` places (`r < 3`): `v'[e] = v[(e + r) % 3]`.
-#[inline(always)]
-pub(super) fn rotate3(v: [f64; 3], r: usize) -> [f64; 3] {
-    [v[r % 3], v[(r + 1) % 3], v[(r + 2) % 3]]
-}
-
 /// The index (0, 1 or 2) of the largest of three (the first of equal ones), without a branch.
 #[inline(always)]
 pub(super) fn argmax3(v: [f64; 3]) -> usize {
-    ((v[1] > v[0]) & (v[1] >= v[2])) as usize + 2 * ((v[2] > v[0]) & (v[2] > v[1])) as usize
+    let i01 = (v[1] > v[0]) as usize;
+    let m01 = fmax(v[1], v[0]);
+    i01 + (v[2] > m01) as usize * (2 - i01)
 }
 
 /// `(2^e, 2^−e)` for the power of two `2^e` at or below `m` (finite, `> 0`), or `(m, 1/m)` when
@@ -106,6 +102,36 @@ impl Problem {
     /// side not finite and `> 0`, or a side that underflows next to the largest).
     #[inline(always)]
     pub fn new(a: DVec3, b: DVec3, c: DVec3, ab: f64, bc: f64, ca: f64) -> Option<Self> {
+        Self::build([a, b, c], [ab, bc, ca], 0)
+    }
+
+    /// [`Self::new`] with the vertices relabelled (cyclically) so that the longest side is
+    /// `ab`: vertex `v` of the result is vertex `(v + rotation) % 3` of the input, so the
+    /// input's depths are `l[(v + rotation) % 3] = l'[v]`.
+    #[inline(always)]
+    pub fn new_longest_first(
+        a: DVec3,
+        b: DVec3,
+        c: DVec3,
+        ab: f64,
+        bc: f64,
+        ca: f64,
+    ) -> Option<Self> {
+        let (rays, sides) = ([a, b, c], [ab, bc, ca]);
+        // (NaN sides give some rotation; `build` rejects them)
+        let r = argmax3(sides);
+        let rot = |i: usize| (i + r) % 3;
+        Self::build(
+            [rays[rot(0)], rays[rot(1)], rays[rot(2)]],
+            [sides[rot(0)], sides[rot(1)], sides[rot(2)]],
+            r,
+        )
+    }
+
+    #[inline(always)]
+    fn build(rays: [DVec3; 3], sides: [f64; 3], rotation: usize) -> Option<Self> {
+        let [a, b, c] = rays;
+        let [ab, bc, ca] = sides;
         // `&` rather than `&&`: one branch for the common all-valid case.
         if !(valid_side(ab) & valid_side(bc) & valid_side(ca)) {
             return None;
@@ -121,7 +147,6 @@ impl Problem {
             0.5 * (ub - uc).length_squared(),
             0.5 * (uc - ua).length_squared(),
         ];
-        let longest = argmax3([ab, bc, ca]);
         let (scale, inv_scale) = pow2_floor(fmax(fmax(ab, bc), ca));
         let r = [ab * inv_scale, bc * inv_scale, ca * inv_scale];
         let s = [r[0] * r[0], r[1] * r[1], r[2] * r[2]];
@@ -133,23 +158,8 @@ impl Problem {
             s,
             inv_s: [1.0 / s[0], 1.0 / s[1], 1.0 / s[2]],
             scale,
-            longest,
+            rotation,
         })
-    }
-
-    /// The same problem with its vertices relabelled so that the longest side is `ab`
-    /// (`longest` 0): vertex `v` of the result is vertex `(v + longest) % 3` of `self`, so its
-    /// depths `l'` are `self`'s as `l[(v + longest) % 3] = l'[v]`.
-    #[inline(always)]
-    pub fn longest_first(&self) -> Self {
-        let r = self.longest;
-        Self {
-            k: rotate3(self.k, r),
-            s: rotate3(self.s, r),
-            inv_s: rotate3(self.inv_s, r),
-            scale: self.scale,
-            longest: 0,
-        }
     }
 
     /// `Q_k(l) − s_k` for the three equations, in the accurate form.
