@@ -66,7 +66,7 @@ pub(super) fn argmax3(v: [f64; 3]) -> usize {
 }
 
 /// `(2^e, 2^−e)` for the power of two `2^e` at or below `m` (finite, `> 0`), or `(m, 1/m)` when
-/// `m` is subnormal or `2^−e` would be (`m ≥ 2^1022`).
+/// `m` is subnormal or `2^−e` would be (`m ≥ 2^1023`).
 #[inline(always)]
 fn pow2_floor(m: f64) -> (f64, f64) {
     let e = m.to_bits() >> 52; // biased exponent (m > 0: no sign bit)
