@@ -11,6 +11,7 @@
 //! where the straight line between two points of one face is on the surface.
 
 mod analytic;
+pub mod asset;
 pub mod bvh;
 mod graph;
 pub mod heightfield;
