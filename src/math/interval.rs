@@ -18,7 +18,10 @@ pub const WIDEN_ULPS: u32 = 2;
 /// A closed interval `[lo, hi]` of reals (possibly unbounded).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Interval {
+    /// Lower end (may be `-inf`); never NaN, and `lo <= hi` for every interval built by
+    /// [`Interval::new`].
     pub lo: f64,
+    /// Upper end (may be `+inf`); never NaN.
     pub hi: f64,
 }
 
@@ -59,10 +62,12 @@ impl Interval {
         Interval::new(down(lo), up(hi))
     }
 
+    /// Whether `lo <= x <= hi` (false for NaN).
     pub fn contains(&self, x: f64) -> bool {
         self.lo <= x && x <= self.hi
     }
 
+    /// `hi - lo` (infinite for an unbounded interval).
     pub fn width(&self) -> f64 {
         self.hi - self.lo
     }
@@ -109,10 +114,13 @@ impl Interval {
         Interval::widened(f(self.lo), f(self.hi))
     }
 
+    /// `e^x`: increasing, and never below 0 however far the widening reaches.
     pub fn exp(self) -> Interval {
         Interval::widened(self.lo.exp(), self.hi.exp()).clamp_below(0.0)
     }
 
+    /// Natural logarithm: increasing where `x > 0`; [`Interval::ENTIRE`] if the box reaches 0 or
+    /// below.
     pub fn ln(self) -> Interval {
         if self.lo > 0.0 {
             self.increasing(f64::ln)
@@ -121,6 +129,8 @@ impl Interval {
         }
     }
 
+    /// Base-10 logarithm: increasing where `x > 0`; [`Interval::ENTIRE`] if the box reaches 0 or
+    /// below.
     pub fn log10(self) -> Interval {
         if self.lo > 0.0 {
             self.increasing(f64::log10)
@@ -129,6 +139,7 @@ impl Interval {
         }
     }
 
+    /// Square root: increasing and `>= 0` where `x >= 0`; [`Interval::ENTIRE`] if any `x < 0`.
     pub fn sqrt(self) -> Interval {
         if self.lo >= 0.0 {
             self.increasing(f64::sqrt).clamp_below(0.0)
@@ -137,6 +148,8 @@ impl Interval {
         }
     }
 
+    /// `|x|`: itself on `x >= 0`, negated on `x <= 0`, else `[0, max(-lo, hi)]` (no widening:
+    /// exact).
     pub fn abs(self) -> Interval {
         if self.lo >= 0.0 {
             self
@@ -156,6 +169,9 @@ impl Interval {
         Interval::new(self.lo.max(-1.0), self.hi.min(1.0))
     }
 
+    /// Sine: the hull of the end values, reaching `1` (`-1`) where the interval holds a maximum at
+    /// `pi/2 + 2k pi` (minimum at `-pi/2 + 2k pi`), found with a small slack so rounding of the
+    /// reduction cannot miss one; `[-1, 1]` for intervals `2 pi` wide or more.
     pub fn sin(self) -> Interval {
         if !(self.width() < TAU) {
             return Interval::new(-1.0, 1.0);
@@ -179,10 +195,13 @@ impl Interval {
         Interval::widened(lo, hi).clamp_unit()
     }
 
+    /// Cosine as `sin(x + pi/2)`.
     pub fn cos(self) -> Interval {
         (self + Interval::point(FRAC_PI_2)).sin()
     }
 
+    /// Tangent: increasing between poles; [`Interval::ENTIRE`] where a pole `pi/2 + k pi` lies in
+    /// (or within rounding of) the interval, or the interval is `pi` wide or more.
     pub fn tan(self) -> Interval {
         // A pole at pi/2 + k pi inside (or within rounding of) the interval: unbounded.
         let slack = 1e-12 * (1.0 + self.lo.abs().max(self.hi.abs()));
@@ -193,6 +212,8 @@ impl Interval {
         self.increasing(f64::tan)
     }
 
+    /// Arcsine: increasing on `[-1, 1]`; [`Interval::ENTIRE`] where the interval leaves that
+    /// domain.
     pub fn asin(self) -> Interval {
         if self.lo >= -1.0 && self.hi <= 1.0 {
             self.increasing(f64::asin)
@@ -201,6 +222,8 @@ impl Interval {
         }
     }
 
+    /// Arccosine: decreasing on `[-1, 1]` (so `[acos hi, acos lo]`); [`Interval::ENTIRE`] outside
+    /// it.
     pub fn acos(self) -> Interval {
         if self.lo >= -1.0 && self.hi <= 1.0 {
             Interval::widened(self.hi.acos(), self.lo.acos())
@@ -209,23 +232,28 @@ impl Interval {
         }
     }
 
+    /// Arctangent: increasing everywhere.
     pub fn atan(self) -> Interval {
         self.increasing(f64::atan)
     }
 
+    /// Hyperbolic sine: increasing everywhere.
     pub fn sinh(self) -> Interval {
         self.increasing(f64::sinh)
     }
 
+    /// Hyperbolic cosine: `cosh |x|`, increasing in `|x|`, never below 1.
     pub fn cosh(self) -> Interval {
         let m = self.abs();
         Interval::widened(m.lo.cosh(), m.hi.cosh()).clamp_below(1.0)
     }
 
+    /// Hyperbolic tangent: increasing, within `[-1, 1]`.
     pub fn tanh(self) -> Interval {
         self.increasing(f64::tanh).clamp_unit()
     }
 
+    /// The sign function (`-1`, `0` or `1`) at each end: monotone, so its values lie between them.
     pub fn sign(self) -> Interval {
         let s = |x: f64| {
             if x > 0.0 {
@@ -239,6 +267,7 @@ impl Interval {
         Interval::new(s(self.lo), s(self.hi))
     }
 
+    /// The step function (`1` where `x >= 0`, else `0`) at each end: monotone, exact.
     pub fn step(self) -> Interval {
         let s = |x: f64| if x >= 0.0 { 1.0 } else { 0.0 };
         Interval::new(s(self.lo), s(self.hi))
@@ -253,10 +282,12 @@ impl Interval {
         }
     }
 
+    /// `min(x, y)` over the box: the minimum of the lower ends to the minimum of the upper ones.
     pub fn min(self, o: Interval) -> Interval {
         Interval::new(self.lo.min(o.lo), self.hi.min(o.hi))
     }
 
+    /// `max(x, y)` over the box: the maximum of the lower ends to the maximum of the upper ones.
     pub fn max(self, o: Interval) -> Interval {
         Interval::new(self.lo.max(o.lo), self.hi.max(o.hi))
     }
