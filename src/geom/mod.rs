@@ -15,11 +15,14 @@ use glam::{DMat3, DQuat, DVec2, DVec3};
 /// A half line `origin + t * dir`, `t` in some caller-given range.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Ray {
+    /// Where `t = 0` is, in world coordinates (metres).
     pub origin: DVec3,
+    /// The step per unit of `t`; not normalised, so `t` is in units of its length.
     pub dir: DVec3,
 }
 
 impl Ray {
+    /// The ray `origin + t * dir`, taken as given (no normalisation).
     pub fn new(origin: DVec3, dir: DVec3) -> Ray {
         Ray { origin, dir }
     }
@@ -32,6 +35,7 @@ impl Ray {
         }
     }
 
+    /// The point `origin + t * dir`.
     #[inline]
     pub fn at(&self, t: f64) -> DVec3 {
         self.origin + self.dir * t
@@ -41,26 +45,33 @@ impl Ray {
 /// An axis-aligned box; `min > max` on some axis means empty.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Aabb {
+    /// Least corner, per axis.
     pub min: DVec3,
+    /// Greatest corner, per axis.
     pub max: DVec3,
 }
 
 impl Aabb {
+    /// The box holding nothing (`min = +inf`, `max = -inf`): the identity of [`Aabb::union`] and
+    /// [`Aabb::with_point`].
     pub const EMPTY: Aabb = Aabb {
         min: DVec3::INFINITY,
         max: DVec3::NEG_INFINITY,
     };
 
+    /// The box from `min` to `max`, taken as given (empty if `min > max` on an axis).
     pub fn new(min: DVec3, max: DVec3) -> Aabb {
         Aabb { min, max }
     }
 
+    /// The least box holding every point ([`Aabb::EMPTY`] for none).
     pub fn from_points<'a>(points: impl IntoIterator<Item = &'a DVec3>) -> Aabb {
         points
             .into_iter()
             .fold(Aabb::EMPTY, |b, p| b.with_point(*p))
     }
 
+    /// The least box holding this one and `p`.
     pub fn with_point(self, p: DVec3) -> Aabb {
         Aabb {
             min: self.min.min(p),
@@ -68,6 +79,7 @@ impl Aabb {
         }
     }
 
+    /// The least box holding both boxes.
     pub fn union(self, o: Aabb) -> Aabb {
         Aabb {
             min: self.min.min(o.min),
@@ -75,6 +87,7 @@ impl Aabb {
         }
     }
 
+    /// Whether the box holds no point (`min > max` on some axis).
     pub fn is_empty(&self) -> bool {
         self.min.cmpgt(self.max).any()
     }
@@ -87,6 +100,8 @@ impl Aabb {
         }
     }
 
+    /// Length of the main diagonal `|max - min|`, 0 for an empty box: the scale that relative
+    /// tolerances are taken against.
     pub fn diagonal(&self) -> f64 {
         if self.is_empty() {
             0.0
@@ -95,10 +110,12 @@ impl Aabb {
         }
     }
 
+    /// The midpoint `(min + max) / 2` (meaningless for an empty box).
     pub fn center(&self) -> DVec3 {
         (self.min + self.max) * 0.5
     }
 
+    /// The eight corners; bit 0 of the index picks `max.x`, bit 1 `max.y`, bit 2 `max.z`.
     pub fn corners(&self) -> [DVec3; 8] {
         let (a, b) = (self.min, self.max);
         [
@@ -145,12 +162,16 @@ impl Aabb {
 /// normals transform by the rotation alone and ray parameters are preserved).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Similarity {
+    /// The rotation, applied after the scale.
     pub rotation: DQuat,
+    /// The uniform scale factor (positive for a checked scene).
     pub scale: f64,
+    /// The translation, applied last (metres).
     pub translation: DVec3,
 }
 
 impl Similarity {
+    /// The map `x -> x`.
     pub const IDENTITY: Similarity = Similarity {
         rotation: DQuat::IDENTITY,
         scale: 1.0,
@@ -170,14 +191,17 @@ impl Similarity {
         }
     }
 
+    /// Whether this is exactly [`Similarity::IDENTITY`] (no rounding slack).
     pub fn is_identity(&self) -> bool {
         *self == Similarity::IDENTITY
     }
 
+    /// The image of a point: `rotation * (scale * p) + translation`.
     #[inline]
     pub fn point(&self, p: DVec3) -> DVec3 {
         self.rotation * (p * self.scale) + self.translation
     }
+    /// The image of a direction or difference of points: `rotation * (scale * v)` (no translation).
     #[inline]
     pub fn vector(&self, v: DVec3) -> DVec3 {
         self.rotation * (v * self.scale)
@@ -187,10 +211,12 @@ impl Similarity {
     pub fn normal(&self, n: DVec3) -> DVec3 {
         self.rotation * n
     }
+    /// The point that maps to `p`: `rotation^-1 * (p - translation) / scale`.
     #[inline]
     pub fn inverse_point(&self, p: DVec3) -> DVec3 {
         (self.rotation.inverse() * (p - self.translation)) / self.scale
     }
+    /// The direction that maps to `v`: `rotation^-1 * v / scale`.
     #[inline]
     pub fn inverse_vector(&self, v: DVec3) -> DVec3 {
         (self.rotation.inverse() * v) / self.scale
@@ -203,6 +229,8 @@ impl Similarity {
             dir: self.inverse_vector(ray.dir),
         }
     }
+    /// A box holding the image of `local` (the box of its eight transformed corners; not the
+    /// tightest for a rotated box), or `local` itself when empty.
     pub fn bounds(&self, local: Aabb) -> Aabb {
         if local.is_empty() {
             return local;

@@ -20,11 +20,17 @@ use super::Ray;
 /// direction `forward` (pointing from the viewer / lamp through the slide).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct SlideFrame {
+    /// The slide's centre `M`, in world coordinates (metres).
     pub center: DVec3,
+    /// Unit axis `r'` along which `u` grows (the picture's right, seen along `forward`).
     pub right: DVec3,
+    /// Unit axis `w'` along which `v` shrinks (the picture's up, seen along `forward`).
     pub up: DVec3,
+    /// Unit viewing direction `f`, from the lamp or eye through the slide; `right = forward x up`.
     pub forward: DVec3,
+    /// Width `a` of the slide along `right`, in metres.
     pub width: f64,
+    /// Height `b` of the slide along `up`, in metres.
     pub height: f64,
 }
 
