@@ -80,7 +80,9 @@ fn supports_implicit(method: IntersectMethod) -> bool {
 /// A sphere of centre `center` and radius `radius`.
 #[derive(Clone, Debug)]
 pub struct Sphere {
+    /// Centre `c` (local frame, metres).
     pub center: DVec3,
+    /// Radius `r` (metres, positive).
     pub radius: f64,
 }
 
@@ -174,15 +176,21 @@ pub const TORUS_POLISH_STEPS: usize = 2;
 /// A torus about `axis` (unit) through `center`, tube centre radius `major`, tube radius `minor`.
 #[derive(Clone, Debug)]
 pub struct Torus {
+    /// Centre `c` of the torus (local frame).
     pub center: DVec3,
+    /// Unit axis `a` the tube winds around.
     pub axis: DVec3,
+    /// Radius `R` from the axis to the tube's centre line (metres).
     pub major: f64,
+    /// Radius `r` of the tube (metres; `r < R` for a ring torus).
     pub minor: f64,
     e1: DVec3,
     e2: DVec3,
 }
 
 impl Torus {
+    /// The torus with the given centre, axis (normalised here) and radii; its frame `(e1, e2, a)`
+    /// for the parameter `u` comes from [`basis_around`].
     pub fn new(center: DVec3, axis: DVec3, major: f64, minor: f64) -> Torus {
         let axis = axis.normalize();
         let (e1, e2) = basis_around(axis);
@@ -331,15 +339,22 @@ impl LocalSurface for Torus {
 /// module docs).
 #[derive(Clone, Debug)]
 pub struct PlaneSurface {
+    /// Centre `c` of the rectangle (local frame).
     pub center: DVec3,
+    /// Unit normal `n`: the side `F > 0`, and the front the patch's `du x dv` points to.
     pub normal: DVec3,
+    /// Width `w` along `e_w` (metres).
     pub width: f64,
+    /// Height `h` along `e_h` (metres).
     pub height: f64,
     e_w: DVec3,
     e_h: DVec3,
 }
 
 impl PlaneSurface {
+    /// The rectangle with the given centre, normal (normalised here) and size; `e_h` is world Z
+    /// made orthogonal to the normal (world Y when the normal is within about 2.6 degrees of
+    /// vertical) and `e_w = e_h x n`.
     pub fn new(center: DVec3, normal: DVec3, width: f64, height: f64) -> PlaneSurface {
         let n = normal.normalize();
         let seed = if n.z.abs() < 0.999 {
@@ -448,7 +463,9 @@ pub const BOX_ROBUST_STEP: f64 = 0.0625;
 /// An axis-aligned box (before its transform) of full size `size` centred at `center`.
 #[derive(Clone, Debug)]
 pub struct BoxSurface {
+    /// Centre `c` of the box (local frame).
     pub center: DVec3,
+    /// Half sizes `h` along X, Y, Z (metres, positive).
     pub half: DVec3,
 }
 
@@ -463,6 +480,7 @@ const BOX_FACES: [(usize, f64, usize, usize); 6] = [
 ];
 
 impl BoxSurface {
+    /// The box of full size `size` (metres along X, Y, Z) centred at `center`.
     pub fn new(center: DVec3, size: DVec3) -> BoxSurface {
         BoxSurface {
             center,

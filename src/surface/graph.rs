@@ -208,8 +208,13 @@ impl LocalSurface for Graph {
 /// it where a quartic in the ray parameter vanishes, solved exactly.
 #[derive(Clone, Debug)]
 pub struct QuarticGraph {
+    /// Coefficients `[c4, c3, c2, c1]` of the polynomial in `x` (highest power first; no constant
+    /// term).
     pub cx: [f64; 4],
+    /// Coefficients `[c4, c3, c2, c1]` of the polynomial in `y` (highest power first; no constant
+    /// term).
     pub cy: [f64; 4],
+    /// The constant term `d` (metres).
     pub d: f64,
     x: [f64; 2],
     y: [f64; 2],
@@ -257,6 +262,8 @@ fn compose_linear(c: &[f64; 4], a: f64, b: f64) -> [f64; 5] {
 }
 
 impl QuarticGraph {
+    /// The quartic graph over the domain `x` x `y` (local metres); its height bounds, for the
+    /// robust cast, are sampled [`HEIGHT_SAMPLES_PER_CELL`] times finer than `resolution`.
     pub fn new(
         cx: [f64; 4],
         cy: [f64; 4],

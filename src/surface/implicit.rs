@@ -25,6 +25,7 @@ pub enum IntersectMethod {
 }
 
 impl IntersectMethod {
+    /// The method's name as scene files write it (`intersect = "exact"`, ...).
     pub fn name(self) -> &'static str {
         match self {
             IntersectMethod::Exact => "exact",

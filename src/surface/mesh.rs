@@ -12,6 +12,9 @@ use super::mesh_io::TriangleMesh;
 use super::{LocalSurface, PatchPoint, RayHit, SurfaceParam, SurfacePoint, Tessellation};
 use crate::geom::{Aabb, Ray};
 
+/// A loaded triangle mesh as a [`LocalSurface`]: its faces are its patches' flat pieces
+/// ([`SurfaceParam::Flat`]), ray casts go through a [`MeshBvh`], and vertex normals are the file's
+/// own or angle-weighted.
 #[derive(Debug)]
 pub struct MeshSurface {
     mesh: TriangleMesh,
@@ -21,6 +24,8 @@ pub struct MeshSurface {
 }
 
 impl MeshSurface {
+    /// Takes the mesh over: keeps the file's normals where there is one per vertex (normalised),
+    /// else computes angle-weighted ones, and builds the BVH.
     pub fn new(mesh: TriangleMesh) -> MeshSurface {
         let normals = match &mesh.normals {
             Some(n) if n.len() == mesh.positions.len() => {
@@ -38,6 +43,7 @@ impl MeshSurface {
         }
     }
 
+    /// Number of triangles (faces) of the mesh.
     pub fn triangle_count(&self) -> usize {
         self.mesh.triangles.len()
     }

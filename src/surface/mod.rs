@@ -37,7 +37,12 @@ use crate::geom::{Aabb, Ray, Similarity, solve3};
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub enum SurfaceParam {
     /// Parameter `uv` of smooth patch `patch` (see the kind's docs for what `u`, `v` mean).
-    Patch { patch: u32, uv: DVec2 },
+    Patch {
+        /// Index of the patch (0 for one-patch kinds; a box's faces are 0..6).
+        patch: u32,
+        /// The patch's own parameter `(u, v)`.
+        uv: DVec2,
+    },
     /// A point on a flat face (meshes): straight lines within the face stay on the surface.
     Flat,
 }
@@ -45,24 +50,34 @@ pub enum SurfaceParam {
 /// A point of a surface with its unit normal (the kind's outward or `+z`-ish orientation).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct SurfacePoint {
+    /// Position (local frame from [`LocalSurface`], world frame from [`PosedSurface`]; metres).
     pub point: DVec3,
+    /// Unit normal at the point, on the side the kind calls outside.
     pub normal: DVec3,
+    /// Where the point is in the surface's own parameters, to move along the surface from it.
     pub param: SurfaceParam,
 }
 
 /// A point of a patch with its partial derivatives, for Newton steps on the surface.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct PatchPoint {
+    /// Position `S(u, v)`.
     pub point: DVec3,
+    /// Partial derivative `dS/du` (not normalised).
     pub du: DVec3,
+    /// Partial derivative `dS/dv` (not normalised).
     pub dv: DVec3,
+    /// Unit normal, on the kind's outside (the direction of `du x dv` unless the kind says
+    /// otherwise).
     pub normal: DVec3,
 }
 
 /// The first intersection of a ray with a surface.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct RayHit {
+    /// Ray parameter of the hit: the point is `ray.origin + t * ray.dir`.
     pub t: f64,
+    /// The point hit, with its normal and parameter.
     pub at: SurfacePoint,
 }
 
@@ -70,7 +85,9 @@ pub struct RayHit {
 /// seen from the normals' side.
 #[derive(Clone, Debug, Default)]
 pub struct Tessellation {
+    /// Points on the surface, each with normal and parameter.
     pub vertices: Vec<SurfacePoint>,
+    /// Vertex indices, counter-clockwise seen from the side the normals point to.
     pub triangles: Vec<[u32; 3]>,
 }
 
@@ -122,8 +139,11 @@ pub trait LocalSurface: Send + Sync + std::fmt::Debug {
 /// A surface at one instant: a local kind and the similarity that places it.
 #[derive(Debug)]
 pub struct PosedSurface {
+    /// The surface's name in the scene file (`[[surface]] name`).
     pub name: String,
+    /// The kind, in its own local frame.
     pub local: Box<dyn LocalSurface>,
+    /// Local frame to world at this instant.
     pub transform: Similarity,
     /// The world box around the surface, computed once.
     world_bounds: Aabb,
@@ -153,6 +173,7 @@ pub const PIN_RELATIVE_TOLERANCE: f64 = 1e-13;
 pub const PIN_MAX_STEPS: usize = 16;
 
 impl PosedSurface {
+    /// Places `local` by `transform`, computing the world box once.
     pub fn new(
         name: impl Into<String>,
         local: Box<dyn LocalSurface>,
@@ -170,6 +191,7 @@ impl PosedSurface {
         }
     }
 
+    /// A box containing the whole surface in world coordinates (the transformed local box).
     pub fn bounds(&self) -> Aabb {
         self.world_bounds
     }

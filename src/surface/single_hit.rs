@@ -43,10 +43,16 @@ pub const PROOF_MARGIN_RELATIVE: f64 = 1e-9;
 /// for) at most once; `floor <= f <= ceiling` there.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct SingleHit {
+    /// The lamp the proof is for (the graph's local frame), strictly above the graph over the
+    /// proven domain (`L_z > f` there).
     pub lamp: DVec3,
+    /// A lower bound of the height `f` over the proven domain.
     pub floor: f64,
+    /// An upper bound of the height `f` over the proven domain.
     pub ceiling: f64,
+    /// The proven domain's `x` range (within the graph's own).
     pub x: [f64; 2],
+    /// The proven domain's `y` range (within the graph's own).
     pub y: [f64; 2],
 }
 
@@ -75,7 +81,9 @@ impl SingleHit {
 /// A [`SingleHit`] proof placed in the world by the surface's transform.
 #[derive(Clone, Copy, Debug)]
 pub struct PosedSingleHit {
+    /// The proof, in the graph's local frame.
     pub local: SingleHit,
+    /// The surface's transform at the instant the proof was made (local to world).
     pub transform: Similarity,
 }
 

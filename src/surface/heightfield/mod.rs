@@ -84,7 +84,9 @@ pub const ROBUST_GRAZE_EVALUATIONS: usize = 256;
 /// A ray's first hit on the graph: its parameter and the height's gradient `(f_x, f_y)` there.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct HeightHit {
+    /// Ray parameter of the hit.
     pub t: f64,
+    /// The height's gradient `(f_x, f_y)` at the hit (the normal is `(-f_x, -f_y, 1)` normalised).
     pub grad: DVec2,
 }
 
