@@ -29,13 +29,21 @@ pub const DEMO_SCENE: &str = include_str!("demo.toml");
 pub struct Scene {
     /// The scene file (or `<demo>`), for messages.
     pub path: PathBuf,
+    /// The `[output]` table, defaults filled in.
     pub output: Output,
+    /// The observer.
     pub eye: EyeDef,
+    /// The `[[slide]]` tables, in file order (projectors and reflections index them).
     pub slides: Vec<SlideDef>,
+    /// The `[[projector]]` tables, in file order.
     pub projectors: Vec<ProjectorDef>,
+    /// The `[[surface]]` tables, in file order.
     pub surfaces: Vec<SurfaceDef>,
+    /// The `[[projection]]` tables, in file order (illusions index them).
     pub projections: Vec<ProjectionDef>,
+    /// The `[[illusion]]` tables, in file order.
     pub illusions: Vec<IllusionDef>,
+    /// The `[[reflection]]` tables, in file order.
     pub reflections: Vec<ReflectionDef>,
 }
 
@@ -44,7 +52,9 @@ pub struct Scene {
 pub struct Output {
     /// Where the glTF goes (`.glb` or `.gltf`).
     pub file: PathBuf,
+    /// Number of frames, at least 1 (1 is a still).
     pub frames: u32,
+    /// Frames per second, positive: frame `i` is at `t = i / fps` seconds.
     pub fps: f64,
     /// Largest texture error to aim for, in texels of the slide image.
     pub tolerance: f64,
@@ -55,48 +65,68 @@ pub struct Output {
 /// A number that may vary with time: a compiled expression in `t`, with the key it came from.
 #[derive(Clone, Debug)]
 pub struct Scalar {
+    /// The value as an expression in the one variable `t` (seconds); a constant for plain numbers.
     pub expr: Expr,
+    /// The key it came from (`eye.fov`, `slide[0].center[2]`), for messages.
     pub key: String,
+    /// The 1-based line of the scene file it came from; 0 for a default.
     pub line: usize,
 }
 
 /// Three [`Scalar`]s.
 #[derive(Clone, Debug)]
 pub struct Vector {
+    /// The three components, each with its own key (`key[0]`, `key[1]`, `key[2]`).
     pub xyz: [Scalar; 3],
+    /// The key it came from (`slide[0].center`), for messages.
     pub key: String,
+    /// The 1-based line of the scene file; 0 for a default.
     pub line: usize,
 }
 
 /// `[eye]`; `position` and `target` default to a view framing the whole scene.
 #[derive(Clone, Debug)]
 pub struct EyeDef {
+    /// The eye point (world metres); `None`: framed from the scene's bounds.
     pub position: Option<Vector>,
+    /// The point looked at; `None`: framed from the scene's bounds.
     pub target: Option<Vector>,
+    /// The view's up direction (need not be orthogonal to the viewing direction).
     pub up: Vector,
     /// Vertical field of view, degrees.
     pub fov: Scalar,
+    /// Width / height of the view.
     pub aspect: Scalar,
 }
 
 /// A `[[slide]]`.
 #[derive(Clone, Debug)]
 pub struct SlideDef {
+    /// The slide's name, unique among slides.
     pub name: String,
+    /// The picture: a decoded file, or the built-in test card.
     pub image: self::image::SlideImage,
+    /// Frame width `a` and height `b` (world metres).
     pub size: [Scalar; 2],
+    /// Frame centre `M` (world).
     pub center: Vector,
+    /// The side the picture faces; `None` for a projector's slide (its viewing direction is
+    /// `M - L`).
     pub normal: Option<Vector>,
+    /// Direction of the image's top edge, projected into the slide plane.
     pub up: Vector,
     /// Degrees, counter-clockwise as the picture is seen.
     pub rotation: Scalar,
+    /// The 1-based line of its `[[slide]]` header.
     pub line: usize,
 }
 
 /// A `[[projector]]`.
 #[derive(Clone, Debug)]
 pub struct ProjectorDef {
+    /// The projector's name, unique among projectors.
     pub name: String,
+    /// The lamp position `L` (world metres).
     pub light: Vector,
     /// Index into [`Scene::slides`].
     pub slide: usize,
@@ -105,9 +135,11 @@ pub struct ProjectorDef {
 /// A surface's `transform`.
 #[derive(Clone, Debug)]
 pub struct TransformDef {
+    /// Offset in metres, applied last.
     pub translate: Vector,
     /// Euler angles in degrees (X, then Y, then Z).
     pub rotate: Vector,
+    /// Uniform scale factor, positive.
     pub scale: Scalar,
 }
 
@@ -116,50 +148,81 @@ pub struct TransformDef {
 pub enum SurfaceKind {
     /// `z = f(x, y, t)`; the expression takes `x, y, t`.
     Graph {
+        /// The height expression.
         z: Expr,
+        /// The `x` domain `[min, max]` (local metres, `min < max`).
         x: [f64; 2],
+        /// The `y` domain `[min, max]` (local metres, `min < max`).
         y: [f64; 2],
     },
     /// `(x, y, z)(u, v, t)`.
     Parametric {
+        /// The coordinate expressions, each in `u, v, t`.
         xyz: [Expr; 3],
+        /// The `u` domain `[min, max]`.
         u: [f64; 2],
+        /// The `v` domain `[min, max]`.
         v: [f64; 2],
     },
+    /// A sphere (see [`crate::surface::Sphere`]).
     Sphere {
+        /// Centre (local metres).
         center: Vector,
+        /// Radius, positive.
         radius: Scalar,
     },
+    /// A torus (see [`crate::surface::Torus`]).
     Torus {
+        /// Centre (local metres).
         center: Vector,
+        /// The axis the tube winds around (normalised when posed).
         axis: Vector,
+        /// Radius from the axis to the tube's centre line.
         major: Scalar,
+        /// Radius of the tube.
         minor: Scalar,
     },
+    /// A rectangle (see [`crate::surface::PlaneSurface`]).
     Plane {
+        /// Centre (local metres).
         center: Vector,
+        /// The front side's normal (normalised when posed).
         normal: Vector,
+        /// `[w, h]` (metres).
         size: [Scalar; 2],
     },
+    /// An axis-aligned box before its transform (see [`crate::surface::BoxSurface`]).
     Box {
+        /// Centre (local metres).
         center: Vector,
+        /// Full sizes along X, Y, Z (metres).
         size: [Scalar; 3],
     },
+    /// The thesis's quartic graph `z = sum_i cx[i] x^(4-i) + cy[i] y^(4-i) + d` (see
+    /// [`crate::surface::QuarticGraph`]).
     Quartic {
+        /// `[c4, c3, c2, c1]` of the polynomial in `x`.
         cx: [Scalar; 4],
+        /// `[c4, c3, c2, c1]` of the polynomial in `y`.
         cy: [Scalar; 4],
+        /// The constant term.
         d: Scalar,
+        /// The `x` domain `[min, max]`.
         x: [f64; 2],
+        /// The `y` domain `[min, max]`.
         y: [f64; 2],
     },
     /// Triangles loaded at check time (node transforms applied, Z up).
     Mesh {
+        /// The file as the scene names it (resolved against the scene's folder).
         file: PathBuf,
+        /// The triangles, shared between poses.
         mesh: std::sync::Arc<TriangleMesh>,
     },
 }
 
 impl SurfaceKind {
+    /// The kind's name as scene files write it (`kind = "graph"`).
     pub fn name(&self) -> &'static str {
         match self {
             SurfaceKind::Graph { .. } => "graph",
@@ -193,10 +256,15 @@ impl SurfaceKind {
 /// A `[[surface]]`.
 #[derive(Clone, Debug)]
 pub struct SurfaceDef {
+    /// The surface's name, unique among surfaces.
     pub name: String,
+    /// What it is, with its parameters.
     pub kind: SurfaceKind,
+    /// Cells per axis of the starting tessellation (analytic kinds; meshes keep their faces).
     pub resolution: [u32; 2],
+    /// The `transform` table; `None`: the identity.
     pub transform: Option<TransformDef>,
+    /// The 1-based line of its `[[surface]]` header.
     pub line: usize,
 }
 
@@ -212,38 +280,58 @@ pub enum ProjectionMethod {
 /// A `[[projection]]`, with `auto` choices resolved.
 #[derive(Clone, Debug)]
 pub struct ProjectionDef {
+    /// Index into [`Scene::projectors`].
     pub projector: usize,
+    /// Index into [`Scene::surfaces`].
     pub surface: usize,
+    /// Which bake, `auto` resolved.
     pub method: ProjectionMethod,
+    /// The ray-surface intersection method, `auto` resolved (`exact` where the kind has it).
     pub intersect: IntersectMethod,
+    /// The slide's starting grid (method A), cells per axis.
     pub resolution: [u32; 2],
+    /// Whether parts the lamp cannot see stay unlit.
     pub shadows: bool,
+    /// `b` in the shading `g = b + |l . n| (1 - b)`, 0..1.
     pub brightness: Scalar,
+    /// The 1-based line of its `[[projection]]` header.
     pub line: usize,
 }
 
 /// `solver` of an illusion.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum P3pSolver {
+    /// `lambda-twist` (also `auto`): the default solver, after Persson & Nordberg 2018
+    /// ([`crate::geom::p3p::solve_lambda_twist`]).
     LambdaTwist,
+    /// `quartic`: the thesis's quartic route, Grunert's elimination
+    /// ([`crate::geom::p3p::solve_quartic`]), kept for comparison.
     Quartic,
 }
 
 /// An `[[illusion]]`.
 #[derive(Clone, Debug)]
 pub struct IllusionDef {
+    /// Index into [`Scene::projections`]: the projection imitated.
     pub projection: usize,
+    /// The P3P solver that places the triangles.
     pub solver: P3pSolver,
+    /// The 1-based line of its `[[illusion]]` header.
     pub line: usize,
 }
 
 /// A `[[reflection]]`.
 #[derive(Clone, Debug)]
 pub struct ReflectionDef {
+    /// Index into [`Scene::surfaces`]: the mirror.
     pub mirror: usize,
+    /// Index into [`Scene::slides`]: the picture.
     pub slide: usize,
+    /// The mirror's starting grid, cells per axis.
     pub resolution: [u32; 2],
+    /// The reflection's `COLOR_0`, 0..1.
     pub reflectance: Scalar,
+    /// The 1-based line of its `[[reflection]]` header.
     pub line: usize,
 }
 
@@ -261,6 +349,7 @@ impl Scene {
 }
 
 impl Scalar {
+    /// A constant value standing for a default, with the key it is the default of (line 0).
     pub fn constant(value: f64, key: &str) -> Scalar {
         Scalar {
             expr: Expr::constant(value),
@@ -271,6 +360,7 @@ impl Scalar {
 }
 
 impl Vector {
+    /// A constant vector standing for a default, with the key it is the default of (line 0).
     pub fn constant(v: DVec3, key: &str) -> Vector {
         Vector {
             xyz: [0, 1, 2].map(|i| Scalar::constant(v[i], &format!("{key}[{i}]"))),

@@ -14,30 +14,41 @@ use crate::surface::{
 /// The observer at one instant.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct EyePose {
+    /// The eye point (world metres): the default framing where the scene gives none.
     pub position: DVec3,
+    /// The point looked at (world).
     pub target: DVec3,
+    /// The up direction as evaluated (not yet orthogonalised against the viewing direction).
     pub up: DVec3,
     /// Vertical field of view, radians.
     pub yfov: f64,
+    /// Width / height of the view, positive.
     pub aspect: f64,
 }
 
 /// A projector at one instant: the lamp and its slide's frame (orthogonal to `L -> M`).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct ProjectorPose {
+    /// The lamp `L` (world metres).
     pub light: DVec3,
+    /// The slide's frame, its centre `M` and axes.
     pub frame: SlideFrame,
 }
 
 /// Everything at one instant.
 #[derive(Debug)]
 pub struct Pose {
+    /// The frame index `i`.
     pub frame: u32,
+    /// The time `t = i / fps`, seconds.
     pub t: f64,
+    /// The observer.
     pub eye: EyePose,
+    /// One per [`Scene::projectors`], same order.
     pub projectors: Vec<ProjectorPose>,
     /// Frames of slides seen as pictures (those with a `normal`), `None` for the others.
     pub pictures: Vec<Option<SlideFrame>>,
+    /// One per [`Scene::surfaces`], same order, placed by their transforms.
     pub surfaces: Vec<PosedSurface>,
 }
 

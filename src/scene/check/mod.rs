@@ -35,34 +35,50 @@ pub enum SceneError {
     /// The scene file cannot be read.
     #[error("{path}: cannot read the scene file: {source}")]
     Read {
+        /// The scene file as given.
         path: PathBuf,
+        /// What the operating system said.
         source: std::io::Error,
     },
     /// TOML syntax, a value of the wrong type, or an unknown key.
     #[error("{path}:{line}:{column}: {message}")]
     Syntax {
+        /// The scene file.
         path: PathBuf,
+        /// 1-based line of the error.
         line: usize,
+        /// 1-based column (characters) of the error.
         column: usize,
+        /// The TOML parser's message, with the offending line quoted where it names no key.
         message: String,
     },
     /// A value that is not allowed: out of range, a bad reference, an expression that does not
     /// parse, a missing required key, an unreadable image or mesh.
     #[error("{path}:{line}: `{key}`: {message}")]
     Invalid {
+        /// The scene file.
         path: PathBuf,
+        /// 1-based line of the key.
         line: usize,
+        /// The key, with its table and row (`surface[1].radius`).
         key: String,
+        /// What is wrong and what was expected.
         message: String,
     },
     /// A time-varying value that is not allowed at some frame (non-finite, non-positive, ...).
     #[error("{path}:{line}: `{key}` at frame {frame} (t = {t}): {message}")]
     AtFrame {
+        /// The scene file.
         path: PathBuf,
+        /// 1-based line of the key.
         line: usize,
+        /// The key, with its table and row.
         key: String,
+        /// The frame at which the value is not allowed.
         frame: u32,
+        /// That frame's time, seconds.
         t: f64,
+        /// The value and what was expected.
         message: String,
     },
 }
