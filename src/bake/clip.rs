@@ -53,6 +53,7 @@ pub const RECTANGLE: [ClipLine; 4] = [
 ];
 
 impl ClipLine {
+    /// Whether `uv` is on the kept side of the line (the line itself counts as inside).
     #[inline]
     pub fn inside(&self, uv: DVec2) -> bool {
         if self.keep_above {

@@ -41,7 +41,9 @@ pub const PROBE_PIN_TEXELS: f64 = 1e-3;
 /// A baked vertex: a point of the surface and the UV the bake gives it.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct UvVertex {
+    /// The point on the true surface, with its normal and parameter.
     pub at: SurfacePoint,
+    /// The texture coordinate the bake gives it (glTF convention, origin top-left).
     pub uv: DVec2,
 }
 
@@ -50,6 +52,7 @@ pub struct ErrorProbe<'a, F: Fn(DVec3) -> Option<DVec2>> {
     /// Pieces on a mesh lie inside one face each (surface method), so their flat points are the
     /// true points; otherwise (slide method) the mesh is searched along the eye's ray.
     pub flat_pieces_exact: bool,
+    /// The surface the triangles lie on.
     pub surface: &'a PosedSurface,
     /// Where the viewer looks from.
     pub eye: DVec3,

@@ -108,6 +108,7 @@ pub struct IllusionInput<'a> {
     pub projection: ProjectionInput<'a>,
     /// The eye's view (its frustum limits which surface points take part).
     pub view: EyePose,
+    /// The P3P solver that fits each slide triangle onto the eye's rays.
     pub solver: P3pSolver,
 }
 

@@ -34,6 +34,7 @@ pub struct BakedMesh {
     pub shade: Vec<f64>,
     /// Counter-clockwise as seen from the side the normals face.
     pub triangles: Vec<[u32; 3]>,
+    /// What the bake did and its measured texture error.
     pub stats: BakeStats,
 }
 
@@ -42,6 +43,7 @@ pub struct BakedMesh {
 pub struct BakeStats {
     /// `slide` or `surface` (projections), `reflection`.
     pub method: &'static str,
+    /// Number of triangles in the result.
     pub triangles: usize,
     /// Largest measured texture error, texels.
     pub error_max: f64,

@@ -142,6 +142,7 @@ pub trait Refinable: Sync {
 /// complete measurements.
 #[derive(Clone, Debug)]
 pub struct Refined<M> {
+    /// The final working triangles (indices into the [`Refinable`]'s vertices).
     pub triangles: Vec<[u32; 3]>,
     /// Per triangle, the index of the starting triangle it descends from.
     pub roots: Vec<u32>,
@@ -243,6 +244,7 @@ fn split_marked<W: Refinable>(
 /// An undirected edge, smaller index first.
 pub type EdgeKey = (u32, u32);
 
+/// The [`EdgeKey`] of the edge between `a` and `b`, whichever way it is walked.
 #[inline]
 pub fn edge_key(a: u32, b: u32) -> EdgeKey {
     if a < b { (a, b) } else { (b, a) }

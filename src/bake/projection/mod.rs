@@ -30,6 +30,7 @@ pub const SAME_POINT_RELATIVE: f64 = 1e-9;
 
 /// Everything a projection bake needs at one instant.
 pub struct ProjectionInput<'a> {
+    /// The surface the picture lands on, posed at this instant.
     pub surface: &'a PosedSurface,
     /// The lamp `L`.
     pub light: DVec3,
@@ -39,11 +40,15 @@ pub struct ProjectionInput<'a> {
     pub eye: DVec3,
     /// Slide image size in texels.
     pub texels: DVec2,
+    /// Which bake: the slide method (A) or the surface method (B).
     pub method: ProjectionMethod,
+    /// How lamp rays meet the surface.
     pub intersect: IntersectMethod,
     /// Starting grid: slide cells (slide method) or surface cells (surface method).
     pub resolution: [u32; 2],
+    /// Whether parts the lamp cannot see (own and cast shadows) are left out.
     pub shadows: bool,
+    /// `b` of the shading `g = b + |l . n| (1 - b)`, 0..1, at this instant.
     pub brightness: f64,
     /// Largest texture error to aim for, texels.
     pub tolerance: f64,

@@ -439,6 +439,9 @@ impl Working for SurfaceWork<'_, '_> {
     }
 }
 
+/// Bakes one instant by the surface method (module docs): tessellate, refine the working triangles
+/// against the tolerance, clip each against the slide plane, the rectangle and, with shadows, the
+/// lamp's view, and assemble the pieces.
 pub fn bake(input: &ProjectionInput) -> BakedMesh {
     let mut stats = BakeStats {
         method: "surface",

@@ -42,13 +42,17 @@ pub enum Chart {
 /// A point of the mirror with its true unit normal (on the mirror's outer side).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct MirrorPoint {
+    /// The point (world metres).
     pub point: DVec3,
+    /// The true unit normal there (interpolated, crease-aware, for meshes).
     pub normal: DVec3,
 }
 
 /// The mirror with its root tessellation.
 pub struct Mirror<'a> {
+    /// The mirror surface, posed at this instant.
     pub surface: &'a PosedSurface,
+    /// The root tessellation: its triangles are the starting working triangles, each in one chart.
     pub tess: Tessellation,
     /// Per root triangle of a mesh: the corners' normals (creases kept); empty for patches.
     corner_normals: Vec<[DVec3; 3]>,
@@ -59,6 +63,8 @@ pub struct Mirror<'a> {
 }
 
 impl<'a> Mirror<'a> {
+    /// The mirror with its root tessellation at `resolution` (meshes keep their faces), the
+    /// crease-aware corner normals of a mesh, and whether it is planar.
     pub fn new(surface: &'a PosedSurface, resolution: [u32; 2]) -> Mirror<'a> {
         let tess = surface.tessellate(resolution);
         let is_mesh = tess

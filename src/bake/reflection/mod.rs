@@ -70,6 +70,7 @@ pub const SAMPLE_PIN_RELATIVE: f64 = 1e-10;
 
 /// Everything a reflection bake needs at one instant.
 pub struct ReflectionInput<'a> {
+    /// The mirror surface, posed at this instant.
     pub mirror: &'a PosedSurface,
     /// The eye `E`.
     pub eye: DVec3,
@@ -131,9 +132,13 @@ pub fn reflect(eye: DVec3, picture: &SlideFrame, point: DVec3, normal: DVec3) ->
 /// A mirror point evaluated in a chart: parameter, point and normal, validity and exact UV.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Eval {
+    /// The chart parameter (`(u, v)` of a patch, `(b1, b2)` of a mesh face).
     pub param: DVec2,
+    /// The mirror point and its true normal there.
     pub at: MirrorPoint,
+    /// The validity value of [`Reflected::value`]: the reflection is real where it is positive.
     pub value: f64,
+    /// The picture UV the point shows, where the reflection is real.
     pub uv: Option<DVec2>,
 }
 

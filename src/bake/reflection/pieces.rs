@@ -94,9 +94,11 @@ struct PolyVertex {
 
 /// A working triangle's corners in its chart.
 pub struct Triangle<'t> {
+    /// The chart the triangle and its corners' parameters live in.
     pub chart: Chart,
     /// Global vertex indices (fix each edge's direction).
     pub index: [u32; 3],
+    /// The corners evaluated in that chart.
     pub corners: &'t [Eval; 3],
 }
 
