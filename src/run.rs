@@ -65,8 +65,11 @@ pub struct BakeOptions {
 /// What one baked item measured.
 #[derive(Clone, Debug)]
 pub struct ItemReport {
+    /// The item's glTF node name (`projection:<projector>:<surface>`, ...).
     pub node: String,
+    /// Its stats over the clip: the worst frame's error, the counts summed (see `clip_stats`).
     pub stats: BakeStats,
+    /// The scene's tolerance it was baked to, texels.
     pub tolerance: f64,
     /// How it was written.
     pub encoding: Encoding,
@@ -77,9 +80,13 @@ pub struct ItemReport {
 /// What a bake wrote and measured.
 #[derive(Clone, Debug)]
 pub struct BakeReport {
+    /// The main file written (`.glb`, or the `.gltf` beside its `.bin` and image).
     pub file: PathBuf,
+    /// Total bytes of all files written.
     pub bytes: u64,
+    /// One per baked item, in the order the items were baked.
     pub items: Vec<ItemReport>,
+    /// Where the time went.
     pub timings: Timings,
 }
 
@@ -97,6 +104,7 @@ pub struct Timings {
 }
 
 impl Timings {
+    /// The four phases together.
     pub fn total(&self) -> Duration {
         self.pose + self.compute + self.encode + self.write
     }
