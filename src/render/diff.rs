@@ -54,8 +54,9 @@ pub struct DiffStats {
     pub unresolved: usize,
     /// Largest UV difference (texels) of the unresolved pixels along the eye's ray.
     pub unresolved_max: f64,
-    /// Largest and 99th-percentile texel error over the compared pixels.
+    /// Largest texel error over the compared pixels.
     pub max: f64,
+    /// 99th-percentile texel error over the compared pixels.
     pub p99: f64,
     /// Full scale of the heat map, texels.
     pub scale: f64,
@@ -63,7 +64,10 @@ pub struct DiffStats {
 
 /// A comparison's figures and heat map.
 pub struct Diff {
+    /// The error figures.
     pub stats: DiffStats,
+    /// The heat map (module docs): each compared pixel's texel error by [`heat_color`] up to
+    /// `stats.scale`, mismatched pixels white, unresolved magenta, the rest a dim grey.
     pub heat: RgbaImage,
 }
 

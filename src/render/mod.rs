@@ -56,16 +56,31 @@ pub enum RenderError {
     Bake(#[from] BakeError),
     /// `--frame` is not a frame of the scene: bad input.
     #[error("frame {frame} is not in the scene, which has frames 0..{frames}")]
-    Frame { frame: u32, frames: u32 },
+    Frame {
+        /// The frame asked for.
+        frame: u32,
+        /// The scene's frame count (`output.frames`).
+        frames: u32,
+    },
     /// `--size` has a zero or too large side: bad input.
     #[error("image size {width}x{height}: each side must be 1..={MAX_SIDE} pixels")]
-    Size { width: u32, height: u32 },
+    Size {
+        /// The width asked for, pixels.
+        width: u32,
+        /// The height asked for, pixels.
+        height: u32,
+    },
     /// The eye looks along its `up` or has a degenerate field of view: bad input.
     #[error("the eye cannot be used as a camera: {0}")]
     Camera(String),
     /// Writing the PNG failed: an internal failure.
     #[error("{path}: {message}")]
-    Write { path: PathBuf, message: String },
+    Write {
+        /// The PNG that could not be written.
+        path: PathBuf,
+        /// What the encoder or the file system said.
+        message: String,
+    },
 }
 
 impl RenderError {
@@ -82,14 +97,21 @@ impl RenderError {
 /// A pinhole camera at the eye (see the module docs).
 #[derive(Clone, Copy, Debug)]
 pub struct Camera {
+    /// The eye point (world metres).
     pub position: DVec3,
+    /// Unit view direction `f`, from the eye to its target.
     pub forward: DVec3,
+    /// Unit `r = normalize(f x up)`: the image's right.
     pub right: DVec3,
+    /// Unit `w = r x f`: the image's up.
     pub up: DVec3,
     /// `tan(yfov / 2) W / H` and `tan(yfov / 2)`.
     pub tan_half: DVec2,
+    /// Image width, pixels.
     pub width: u32,
+    /// Image height, pixels.
     pub height: u32,
+    /// Near plane depth along `forward`, world units ([`ZNEAR`]).
     pub znear: f64,
 }
 
@@ -185,19 +207,23 @@ pub struct Seen {
 /// A rendered image with what each pixel saw, for comparisons.
 #[derive(Clone, Debug)]
 pub struct Layer {
+    /// Image width, pixels.
     pub width: u32,
+    /// Image height, pixels.
     pub height: u32,
     /// Item names (`projection:<projector>:<surface>`, `surface:<name>`), shared by both
     /// renderers so their pixels can be matched by name.
     pub items: Vec<Item>,
     /// Row by row, `None` where nothing is seen.
     pub seen: Vec<Option<Seen>>,
+    /// The picture (sRGB RGBA).
     pub image: RgbaImage,
 }
 
 /// A thing a layer's pixels can see.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Item {
+    /// The glTF node name of the item (`projection:<projector>:<surface>`, `surface:<name>`, ...).
     pub name: String,
     /// The slide image it shows (textured items), an index into the scene's slides.
     pub image: Option<usize>,
@@ -235,12 +261,15 @@ fn linear_to_srgb(c: f64) -> u8 {
 
 /// A slide image for sampling: texels decoded to linear RGB once.
 pub struct Texture {
+    /// Width, texels.
     pub width: u32,
+    /// Height, texels.
     pub height: u32,
     texels: Vec<[f32; 3]>,
 }
 
 impl Texture {
+    /// Decodes the sRGB bytes of `rgba` to linear RGB once (alpha dropped), for bilinear sampling.
     pub fn new(rgba: &RgbaImage) -> Texture {
         let lut: Vec<f32> = (0..=255u8).map(|c| srgb_to_linear(c) as f32).collect();
         Texture {
@@ -345,8 +374,11 @@ pub enum RenderMode {
 /// Options of one render.
 #[derive(Clone, Debug)]
 pub struct RenderOptions {
+    /// The frame to draw (`--frame`), `0..output.frames`.
     pub frame: u32,
+    /// Image width, pixels (`--size`).
     pub width: u32,
+    /// Image height, pixels.
     pub height: u32,
     /// Bake without refinement (for the raster and the diff).
     pub no_refine: bool,
@@ -354,12 +386,15 @@ pub struct RenderOptions {
 
 /// What a render made.
 pub struct Rendered {
+    /// The image the mode asked for: the raster, the reference or the heat map.
     pub image: RgbaImage,
     /// The error between raster and reference (diff mode only).
     pub diff: Option<diff::DiffStats>,
-    /// Seconds spent in the bake, in rasterizing and in the reference (0 where not run).
+    /// Seconds spent in the bake (this and the two below are 0 where the step did not run).
     pub bake_seconds: f64,
+    /// Seconds spent rasterizing.
     pub raster_seconds: f64,
+    /// Seconds spent ray casting the reference.
     pub reference_seconds: f64,
 }
 

@@ -55,12 +55,19 @@ pub fn exact_method(s: &PosedSurface) -> IntersectMethod {
 
 /// A projection's exact picture.
 pub struct ProjectionMap<'a> {
+    /// The projection's item in the layers (its node name and slide).
     pub item: Item,
+    /// Index of its surface in the scene (and in the pose's surfaces).
     pub surface: usize,
+    /// That surface, posed at the frame.
     pub posed: &'a PosedSurface,
+    /// The lamp `L` at the frame.
     pub light: DVec3,
+    /// The slide's frame at the frame.
     pub frame: SlideFrame,
+    /// Whether the lamp's own-surface shadow is tested (as the bake does).
     pub shadows: bool,
+    /// `b` of the shading `g = b + |l . n| (1 - b)`.
     pub brightness: f64,
 }
 
@@ -108,11 +115,17 @@ impl ReferenceMap for ProjectionMap<'_> {
 /// the eye mirrored in the tangent plane, the reflected ray on to the picture plane
 /// ([`crate::bake::reflection::reflect`], with the bake's tests of where that is real).
 pub struct ReflectionMap<'a> {
+    /// The reflection's item in the layers.
     pub item: Item,
+    /// Index of the mirror in the scene.
     pub surface: usize,
+    /// The mirror, posed at the frame.
     pub posed: &'a PosedSurface,
+    /// The eye `E` at the frame.
     pub eye: DVec3,
+    /// The picture's frame at the frame.
     pub picture: SlideFrame,
+    /// The reflection's brightness factor (`COLOR_0`), 0..1.
     pub reflectance: f64,
 }
 
