@@ -53,6 +53,7 @@ impl SweepError {
 /// What to sweep.
 #[derive(Clone, Debug)]
 pub struct SweepOptions {
+    /// The tolerances to bake at, texels (each a row per way of baking).
     pub tolerances: Vec<f64>,
     /// Runs per configuration; the median time is reported.
     pub repeat: usize,
@@ -77,18 +78,25 @@ impl Default for SweepOptions {
 /// One configuration's measurements.
 #[derive(Clone, Debug, PartialEq)]
 pub struct SweepRow {
+    /// The projection's node name.
     pub item: String,
     /// `slide` / `surface`.
     pub method: &'static str,
+    /// The intersection method (`exact`, `robust`, `newton`, `march`).
     pub intersect: &'static str,
+    /// The tolerance baked to, texels.
     pub tolerance: f64,
     /// Median wall time of the whole bake, seconds.
     pub seconds: f64,
+    /// Triangles in the result.
     pub triangles: usize,
     /// Size of the file written (the item, its slide image, camera and light).
     pub bytes: u64,
+    /// Largest measured texture error, texels.
     pub error_max: f64,
+    /// 99th percentile of the sampled texture errors, texels.
     pub error_p99: f64,
+    /// Triangles still above the tolerance when refinement stopped.
     pub unconverged: usize,
 }
 
