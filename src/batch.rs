@@ -23,7 +23,9 @@ use crate::scene::Scene;
 /// `i/n`: this process bakes every scene `k` of the list with `k mod n = i`.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct Shard {
+    /// `i`, this process's shard, `0 <= i < count`.
     pub index: usize,
+    /// `n`, the number of shards, at least 1.
     pub count: usize,
 }
 
@@ -77,13 +79,16 @@ pub struct BatchOptions {
     pub out_dir: Option<PathBuf>,
     /// Threads (`None`: rayon's default, `RAYON_NUM_THREADS` or all cores).
     pub jobs: Option<usize>,
+    /// Bake only this shard of the list (`--shard i/n`); `None`: all of it.
     pub shard: Option<Shard>,
+    /// Bake every scene without refinement (`--no-refine`), to see what refinement buys.
     pub no_refine: bool,
 }
 
 /// Why one scene failed.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Failure {
+    /// What went wrong, as the report prints it (the scene error's own message, or the panic's).
     pub message: String,
     /// The scene's input is at fault (else the tool: a write failure or a panic).
     pub bad_input: bool,
@@ -92,7 +97,9 @@ pub struct Failure {
 /// What happened to one scene.
 #[derive(Clone, Debug)]
 pub struct SceneOutcome {
+    /// The scene file as given.
     pub scene: PathBuf,
+    /// Its bake report, or why it failed.
     pub result: Result<BakeReport, Failure>,
     /// Loading and baking it, wall clock (not the time it waited for a thread).
     pub seconds: f64,
@@ -103,11 +110,14 @@ pub struct SceneOutcome {
 pub struct BatchReport {
     /// In the order given (after sharding).
     pub outcomes: Vec<SceneOutcome>,
+    /// The whole batch, wall clock, seconds.
     pub seconds: f64,
+    /// Threads the pool ran with.
     pub threads: usize,
 }
 
 impl BatchReport {
+    /// The outcomes that failed, in order.
     pub fn failed(&self) -> Vec<&SceneOutcome> {
         self.outcomes.iter().filter(|o| o.result.is_err()).collect()
     }
@@ -118,7 +128,12 @@ impl BatchReport {
 pub enum BatchError {
     /// The thread pool could not be built (an internal failure).
     #[error("could not start {jobs} threads: {message}")]
-    Pool { jobs: usize, message: String },
+    Pool {
+        /// The number of threads asked for.
+        jobs: usize,
+        /// What rayon said.
+        message: String,
+    },
 }
 
 /// Where a scene's output goes: `out_dir/<stem>.<ext of its output.file>`, or its own file.
