@@ -85,20 +85,31 @@ pub enum ImageError {
     /// The file does not exist, is a directory, or reading it failed.
     #[error("cannot read image file {}", path.display())]
     Read {
+        /// The image file as the scene names it (resolved against the scene's folder).
         path: PathBuf,
+        /// What the operating system said.
         #[source]
         source: std::io::Error,
     },
     /// The file's first bytes are neither a PNG signature nor a JPEG start-of-image marker
     /// (whatever its extension says). `found` says what it looks like instead.
     #[error("image file {} is not a PNG or JPEG file (its content looks like {found})", path.display())]
-    UnsupportedFormat { path: PathBuf, found: String },
+    UnsupportedFormat {
+        /// The image file.
+        path: PathBuf,
+        /// What its first bytes look like: another format's name (`GIF`, ...), `an empty file`, or
+        /// `neither (unrecognised content)`.
+        found: String,
+    },
     /// The file starts like a PNG or JPEG but is damaged or truncated, or uses a feature the
     /// decoder lacks (e.g. arithmetic-coded JPEG).
     #[error("cannot decode {format} image file {}", path.display())]
     Decode {
+        /// The image file.
         path: PathBuf,
+        /// `PNG` or `JPEG`, as its first bytes say.
         format: &'static str,
+        /// The decoder's error.
         #[source]
         source: ::image::ImageError,
     },
@@ -106,22 +117,31 @@ pub enum ImageError {
     /// height to a later DNL marker, counts too: it is not supported).
     #[error("image file {} has zero size ({width} x {height} px)", path.display())]
     ZeroSize {
+        /// The image file.
         path: PathBuf,
+        /// The declared width, pixels.
         width: u32,
+        /// The declared height, pixels.
         height: u32,
     },
     /// The picture is wider or taller than [`MAX_IMAGE_SIDE`] pixels.
     #[error("image file {} is too large: {width} x {height} px, at most {max} px per side", path.display())]
     TooLarge {
+        /// The image file.
         path: PathBuf,
+        /// The declared width, pixels.
         width: u32,
+        /// The declared height, pixels.
         height: u32,
+        /// The limit, [`MAX_IMAGE_SIDE`].
         max: u32,
     },
     /// Re-encoding an EXIF-rotated picture as PNG failed (not expected once it has decoded).
     #[error("cannot re-encode image file {} as PNG after applying its EXIF orientation", path.display())]
     Encode {
+        /// The image file.
         path: PathBuf,
+        /// The PNG encoder's error.
         #[source]
         source: ::image::ImageError,
     },
