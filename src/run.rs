@@ -40,7 +40,12 @@ pub enum BakeError {
     Scene(#[from] SceneError),
     /// The output path is not usable (bad extension): bad input.
     #[error("{path}: {message}")]
-    Output { path: PathBuf, message: String },
+    Output {
+        /// The output path given.
+        path: PathBuf,
+        /// What is wrong with it and what was expected.
+        message: String,
+    },
     /// Writing the file failed (disk, permissions): an internal failure, not the input's fault.
     #[error(transparent)]
     Export(#[from] ExportError),

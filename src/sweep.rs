@@ -36,7 +36,12 @@ pub enum SweepError {
     Nothing(PathBuf),
     /// Writing the table or plot failed: an internal failure.
     #[error("{path}: {message}")]
-    Write { path: PathBuf, message: String },
+    Write {
+        /// The file that could not be written.
+        path: PathBuf,
+        /// What the file system or the encoder said.
+        message: String,
+    },
 }
 
 impl SweepError {
