@@ -1,3 +1,8 @@
+//! Tests of [`MeshBvh`] against brute force and by invariant, with fixed seeds: random rays agree
+//! with a Möller-Trumbore loop over every triangle (icosphere, triangle soup, height field), rays
+//! through the vertices and edges of closed meshes never slip through (watertightness), ties go
+//! to the lowest triangle index, and bad input gives no hit and no NaN.
+
 use super::*;
 use crate::math::rng::SplitMix64;
 use crate::surface::mesh_io::load_mesh;
