@@ -14,7 +14,9 @@ use super::problem::{amax3, fmax};
 /// Symmetric 3×3 matrix: diagonal `d = (m00, m11, m22)`, off-diagonal `o = (m01, m12, m02)`.
 #[derive(Clone, Copy, Debug)]
 pub(super) struct Sym3 {
+    /// The diagonal `(m00, m11, m22)`.
     pub d: [f64; 3],
+    /// The off-diagonal `(m01, m12, m02)`.
     pub o: [f64; 3],
 }
 
@@ -208,6 +210,8 @@ pub(super) struct BinaryForm {
 }
 
 impl BinaryForm {
+    /// The form `a α² + 2b αβ + c β²` with its discriminant `b² − ac` and the [`Self::real`]
+    /// decision.
     #[inline(always)]
     pub fn new(a: f64, b: f64, c: f64) -> Self {
         let m = amax3(a, b, c);
