@@ -18,7 +18,8 @@ pub struct EyePose {
     pub position: DVec3,
     /// The point looked at (world).
     pub target: DVec3,
-    /// The up direction as evaluated (not yet orthogonalised against the viewing direction).
+    /// The up direction as evaluated: checked not parallel to the viewing direction, not
+    /// orthogonalised against it.
     pub up: DVec3,
     /// Vertical field of view, radians.
     pub yfov: f64,
