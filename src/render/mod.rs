@@ -3,7 +3,7 @@
 //!
 //! - [`raster`]: what a glTF viewer does with the document a bake writes (depth buffer,
 //!   perspective-correct interpolation, bilinear texture sampling, COLOR_0 as a factor).
-//! - [`reference`]: the same view by exact ray casting of the true surfaces and the true maps,
+//! - [`reference`](mod@reference): the same view by exact ray casting of the true surfaces and the true maps,
 //!   one [`reference::ReferenceMap`] per baked item kind (projection now; illusion and reflection
 //!   plug in the same way).
 //! - [`diff`]: per pixel where both see the same textured item, the texel error

@@ -8,7 +8,7 @@
 //! above (or below) its rectangle.
 //!
 //! `robust` walks the ray through the tessellation grid's cells and, inside those whose height
-//! band it meets, through a lattice [`HEIGHT_SAMPLES_PER_CELL`] times finer; where a fine cell's
+//! band it meets, through a lattice `HEIGHT_SAMPLES_PER_CELL` times finer; where a fine cell's
 //! band proves `F` monotone along the ray, a safeguarded Newton iteration on `F` and its
 //! derivative (from `f`, `f_x`, `f_y` in one program) finds the hit, about two evaluations per
 //! ray ([`super::heightfield`] has the method and its limits). The hit's normal comes from the
@@ -46,7 +46,7 @@ pub struct Graph {
 
 impl Graph {
     /// `f` takes the variables `x, y, t` in that order. The height range is sampled on a grid
-    /// [`HEIGHT_SAMPLES_PER_CELL`] times finer than `resolution`.
+    /// `HEIGHT_SAMPLES_PER_CELL` times finer than `resolution`.
     pub fn new(f: &Expr, t: f64, x: [f64; 2], y: [f64; 2], resolution: [u32; 2]) -> Graph {
         let with_gradient = ExprSet::with_derivatives(f, &[0, 1]);
         let cells = HeightBounds::build(x, y, resolution, HEIGHT_SAMPLES_PER_CELL, |px, py| {
@@ -263,7 +263,7 @@ fn compose_linear(c: &[f64; 4], a: f64, b: f64) -> [f64; 5] {
 
 impl QuarticGraph {
     /// The quartic graph over the domain `x` x `y` (local metres); its height bounds, for the
-    /// robust cast, are sampled [`HEIGHT_SAMPLES_PER_CELL`] times finer than `resolution`.
+    /// robust cast, are sampled `HEIGHT_SAMPLES_PER_CELL` times finer than `resolution`.
     pub fn new(
         cx: [f64; 4],
         cy: [f64; 4],

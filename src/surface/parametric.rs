@@ -42,7 +42,7 @@ pub struct Parametric {
 impl Parametric {
     /// The patch `S(u, v) = xyz(u, v, t)` over `u` x `v` at time `t`, with the symbolic `u` and `v`
     /// derivatives compiled into one program; the ray-casting triangulation is
-    /// [`PARAMETRIC_CAST_REFINE`] times finer than `resolution`.
+    /// `PARAMETRIC_CAST_REFINE` times finer than `resolution`.
     pub fn new(
         xyz: [&Expr; 3],
         t: f64,

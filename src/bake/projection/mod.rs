@@ -6,7 +6,7 @@
 //! (conforming), and repeat until all are below it or the size / budget limits
 //! ([`RefineLimits`]) stop it. A working triangle keeps its measurement until it is split, so a
 //! round only measures what it made. In a clip (slide method) a triangle is measured frame by
-//! frame ([`probe_order`]) and stops once it is over the tolerance in one frame, where it is
+//! frame (`probe_order`) and stops once it is over the tolerance in one frame, where it is
 //! sure to be split.
 
 mod assemble;
@@ -69,7 +69,7 @@ impl ProjectionInput<'_> {
 }
 
 /// Bakes one projection over the frames of a clip. The slide method shares one refined slide
-/// triangulation across the frames (see [`slide_method::bake_clip`]); the surface method bakes
+/// triangulation across the frames (see `slide_method::bake_clip`); the surface method bakes
 /// each frame on its own, in parallel.
 pub fn bake_projection_clip(inputs: &[ProjectionInput]) -> Vec<BakedMesh> {
     match inputs.first().map(|i| i.method) {

@@ -1,4 +1,4 @@
-//! From [`raw`](super::raw) to a checked [`Scene`]: required keys, types, ranges, references,
+//! From [`raw`] to a checked [`Scene`]: required keys, types, ranges, references,
 //! expressions, images and meshes. Every error names the file, the line and the key, and says what
 //! was expected.
 //!

@@ -43,7 +43,7 @@
 //!   end (monotone), which goes to Newton. Parts shorter than [`GRAZE_MIN_RELATIVE`] of the box
 //!   are dropped: a ray that touches the graph without crossing it (or crosses twice within that
 //!   length) counts as a miss.
-//! - cells with a non-finite sample fall back to [`super::implicit::robust_first_root`] with a
+//! - cells with a non-finite sample fall back to `surface::implicit::robust_first_root` with a
 //!   step of half a fine cell, which may miss a grazing ray whose chord is shorter than that.
 //!
 //! The hit carries the height's gradient for the normal: the gradient at the last evaluation,
