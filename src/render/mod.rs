@@ -3,9 +3,9 @@
 //!
 //! - [`raster`]: what a glTF viewer does with the document a bake writes (depth buffer,
 //!   perspective-correct interpolation, bilinear texture sampling, COLOR_0 as a factor).
-//! - [`reference`](mod@reference): the same view by exact ray casting of the true surfaces and the true maps,
-//!   one [`reference::ReferenceMap`] per baked item kind (projection now; illusion and reflection
-//!   plug in the same way).
+//! - [`reference`](mod@reference): the same view by exact ray casting of the true surfaces and
+//!   the true maps, one [`reference::ReferenceMap`] per baked item kind (projections and
+//!   reflections; illusions have none yet, their triangles lie on no surface).
 //! - [`diff`]: per pixel where both see the same textured item, the texel error
 //!   `|(uv_shown - uv_exact) (W, H)|`, its max / p99, and a heat map.
 //!
