@@ -152,7 +152,6 @@ impl Finder<'_> {
 }
 
 #[test]
-#[ignore = "issue 13: on until the refactoring lands (cargo test --release --test house_rules -- --ignored)"]
 fn functions_files_and_layers_keep_the_house_rules() {
     let root = common::repo_root();
     let src = root.join("src");

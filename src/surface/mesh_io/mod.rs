@@ -1,0 +1,305 @@
+//! Loading triangle meshes from Wavefront OBJ and glTF 2.0 (`.gltf`, `.glb`) files into
+//! slidecast's world frame (right-handed, **Z up**, metres).
+//!
+//! [`load_mesh`] picks the reader by the file's extension (case-insensitive) and returns one
+//! [`TriangleMesh`]: all triangles of the file merged into one indexed list, `f64` positions,
+//! per-vertex unit normals when the file had them for every triangle.
+//!
+//! Files: `mod.rs` (types, errors, dispatch, clean-up), `obj.rs` / `gltf.rs` (the readers behind
+//! [`load_mesh`]).
+//!
+//! # Axes
+//! - **OBJ** coordinates are taken as they are: an OBJ point `(x, y, z)` is the slidecast point
+//!   `(x, y, z)`, with Z up. OBJ itself has no axis convention, and Blender's OBJ exporter writes
+//!   **Y up** by default ("Forward -Z, Up Y"); such a file loads lying on its back. Export from
+//!   Blender with "Up: Z, Forward: Y" (or rotate the mesh in the scene file) to keep Blender's own
+//!   Z-up orientation. The loader does not guess.
+//! - **glTF** is Y up by definition (glTF 2.0 §3.4), so a glTF world point `(X, Y, Z)` becomes the
+//!   slidecast point `(X, -Z, Y)`: the inverse of the writer's `(x, y, z) -> (x, z, -y)`, so that a
+//!   file slidecast wrote loads back where it was. This is a proper rotation (+90° about X), so
+//!   windings and normals keep their sense.
+//!
+//! # glTF: what is read
+//! Every primitive of mode `TRIANGLES`, `TRIANGLE_STRIP` or `TRIANGLE_FAN` of every mesh reachable
+//! from the default scene (scene 0 when the file names no default), indexed or not. Each node's
+//! world matrix `W = L_root ... L_parent L_node` is composed in `f64` from the node's TRS (the
+//! quaternion is renormalised in `f64`) or matrix. Positions map as `p -> W p`, normals as
+//! `n -> sign(det W) cof(W) n` (`cof(W) = det(W) W^-T`, the cofactor matrix, which stays defined
+//! when `W` is singular), then renormalised. A node with `det W < 0` mirrors its mesh, so its
+//! triangles' windings are flipped (`[a, b, c] -> [a, c, b]`) to keep the front faces and the
+//! normals on the same side. Skins, morph targets (the base shape is read), points and lines are
+//! ignored; images are never decoded. Compressed geometry (Draco, meshopt) is refused.
+//!
+//! # Clean-up, common to both formats
+//! - Non-finite coordinates and out-of-range indices are errors ([`MeshError`]).
+//! - Degenerate triangles (zero area at working precision, see [`DEGENERATE_REL_TOL`]) are dropped
+//!   and counted in [`TriangleMesh::dropped_degenerate`]; no triangle left is an error.
+//! - A normal of zero length (in the file, or collapsed by a singular node matrix) is replaced by
+//!   the area-weighted mean of the kept triangles' normals around its vertex, counted in
+//!   [`TriangleMesh::repaired_normals`].
+//! - Vertices that no kept triangle uses stay in [`TriangleMesh::positions`] (indices are not
+//!   renumbered).
+
+mod gltf;
+mod obj;
+#[cfg(test)]
+mod tests;
+
+use std::path::{Path, PathBuf};
+
+use glam::DVec3;
+
+pub use self::gltf::gltf_to_z_up;
+
+/// Relative tolerance (dimensionless) below which a triangle counts as degenerate (zero area).
+///
+/// A triangle `ABC` is dropped when `|(B - A) x (C - A)| <= DEGENERATE_REL_TOL * l_max^2`, with
+/// `l_max` its longest edge. Since `|(B - A) x (C - A)| = l_max * h` (`h` the height over the
+/// longest edge), this says: its height is at most `1e-12` of its longest edge, i.e. a few hundred
+/// f64 ulps; triangles with repeated vertices have exactly zero area. Thin triangles above this
+/// are kept: the ray caster handles them.
+pub const DEGENERATE_REL_TOL: f64 = 1e-12;
+
+/// A triangle mesh in slidecast's world frame (Z up, metres), as read by [`load_mesh`].
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct TriangleMesh {
+    /// Vertex positions (finite).
+    pub positions: Vec<DVec3>,
+    /// Triangles as indices into `positions`, counter-clockwise seen from their front.
+    pub triangles: Vec<[u32; 3]>,
+    /// Per-vertex unit normals, one per position, when the file gave normals for every triangle;
+    /// `None` when any triangle lacked them.
+    pub normals: Option<Vec<DVec3>>,
+    /// Number of degenerate (zero-area, see [`DEGENERATE_REL_TOL`]) triangles that were dropped.
+    pub dropped_degenerate: usize,
+    /// Number of vertex normals that could not be normalised (zero length in the file, or
+    /// collapsed by a singular glTF node matrix) and were replaced by the area-weighted mean of
+    /// the adjacent triangles' normals (or `+Z` for a vertex that no triangle uses).
+    pub repaired_normals: usize,
+}
+
+impl TriangleMesh {
+    /// Axis-aligned bounds `(min, max)` of the vertices that triangles use; `None` when there
+    /// are no triangles.
+    pub fn bounds(&self) -> Option<(DVec3, DVec3)> {
+        let mut it = self
+            .triangles
+            .iter()
+            .flatten()
+            .filter_map(|&i| self.positions.get(i as usize));
+        let first = *it.next()?;
+        Some(it.fold((first, first), |(lo, hi), &p| (lo.min(p), hi.max(p))))
+    }
+
+    /// The corners `[A, B, C]` of triangle `index`; `None` when `index` or one of its vertex
+    /// indices is out of range.
+    pub fn triangle_corners(&self, index: usize) -> Option<[DVec3; 3]> {
+        let t = self.triangles.get(index)?;
+        Some([
+            *self.positions.get(t[0] as usize)?,
+            *self.positions.get(t[1] as usize)?,
+            *self.positions.get(t[2] as usize)?,
+        ])
+    }
+}
+
+/// Whether triangle `abc` is degenerate in the sense of [`DEGENERATE_REL_TOL`].
+pub fn is_degenerate(a: DVec3, b: DVec3, c: DVec3) -> bool {
+    let l2 = (b - a)
+        .length_squared()
+        .max((c - b).length_squared())
+        .max((a - c).length_squared());
+    let twice_area = (b - a).cross(c - a).length();
+    // A NaN (never produced from finite input) counts as degenerate too.
+    twice_area.is_nan() || twice_area <= DEGENERATE_REL_TOL * l2
+}
+
+/// Why a mesh file could not be loaded. Every variant names the file.
+#[derive(Debug, thiserror::Error)]
+pub enum MeshError {
+    /// The file, or a buffer file a `.gltf` refers to, could not be opened or read (missing,
+    /// no permission, I/O failure).
+    #[error("{}: cannot read mesh file: {detail}", path.display())]
+    Unreadable {
+        /// The mesh file.
+        path: PathBuf,
+        /// What failed, as the operating system or the glTF reader said it.
+        detail: String,
+    },
+    /// The file's extension is none of `.obj`, `.gltf`, `.glb` (case-insensitive).
+    #[error("{}: unsupported mesh file extension (expected .obj, .gltf or .glb)", path.display())]
+    UnsupportedExtension {
+        /// The mesh file.
+        path: PathBuf,
+    },
+    /// The file is not valid OBJ / glTF: a malformed line or record, non-UTF-8 OBJ text, invalid
+    /// JSON, a glTF that fails validation (e.g. POSITION without min/max), a node hierarchy that
+    /// is not a tree, a primitive without positions, a required glTF extension that is not
+    /// supported (Draco, meshopt, mesh quantization).
+    #[error("{}{}: {detail}", path.display(), line.map(|l| format!(":{l}")).unwrap_or_default())]
+    Parse {
+        /// The mesh file.
+        path: PathBuf,
+        /// 1-based line of an OBJ file where the error was found, when it is known.
+        line: Option<usize>,
+        /// What is wrong.
+        detail: String,
+    },
+    /// The glTF file has no scene to take triangles from.
+    #[error("{}: the glTF file has no scene", path.display())]
+    NoScene {
+        /// The mesh file.
+        path: PathBuf,
+    },
+    /// No triangle is left: the file has none (only points or lines, an empty scene), or all of
+    /// them were degenerate.
+    #[error("{}: no triangles ({dropped_degenerate} degenerate ones dropped)", path.display())]
+    NoTriangles {
+        /// The mesh file.
+        path: PathBuf,
+        /// How many degenerate triangles were dropped.
+        dropped_degenerate: usize,
+    },
+    /// A coordinate (vertex position, normal, or glTF node transform entry) is NaN or infinite,
+    /// in the file or after applying the node transforms; also a glTF rotation quaternion of zero
+    /// length.
+    #[error("{}: non-finite {what} {index}", path.display())]
+    NonFinite {
+        /// The mesh file.
+        path: PathBuf,
+        /// `"vertex position"`, `"vertex normal"` or `"node transform of node"`.
+        what: &'static str,
+        /// Index of the vertex (in the merged mesh) or of the glTF node.
+        index: usize,
+    },
+    /// A triangle refers to a vertex (or an OBJ face to a normal) that does not exist.
+    #[error("{}: index out of range: {detail}", path.display())]
+    IndexOutOfRange {
+        /// The mesh file.
+        path: PathBuf,
+        /// Which index, and the number of vertices it should be below, when known.
+        detail: String,
+    },
+    /// The merged mesh has more vertices than `u32` indices can address.
+    #[error("{}: too many vertices ({count}; at most {} are supported)", path.display(), u32::MAX)]
+    TooManyVertices {
+        /// The mesh file.
+        path: PathBuf,
+        /// The number of vertices.
+        count: usize,
+    },
+}
+
+/// Loads all triangles of a mesh file into one [`TriangleMesh`] in slidecast's frame (Z up).
+///
+/// `.obj` files are read with their coordinates as they are; `.gltf` / `.glb` files take every
+/// triangle primitive of the default scene with node transforms applied and glTF's Y up turned to
+/// Z up (see the module docs for the details and the clean-up applied).
+pub fn load_mesh(path: &Path) -> Result<TriangleMesh, MeshError> {
+    let ext = path
+        .extension()
+        .and_then(|e| e.to_str())
+        .map(str::to_ascii_lowercase);
+    let raw = match ext.as_deref() {
+        Some("obj") => obj::read_obj(path)?,
+        Some("gltf") | Some("glb") => self::gltf::read_gltf(path)?,
+        _ => {
+            return Err(MeshError::UnsupportedExtension {
+                path: path.to_path_buf(),
+            });
+        }
+    };
+    finish(path, raw)
+}
+
+/// Merged, not yet checked geometry from one file.
+#[derive(Default)]
+struct RawMesh {
+    positions: Vec<DVec3>,
+    /// Indices into `positions`, not yet range-checked (u64 so that nothing wraps).
+    triangles: Vec<[u64; 3]>,
+    /// Normals, one per position, or `None` when some triangle had none.
+    normals: Option<Vec<DVec3>>,
+}
+
+/// Checks, drops degenerate triangles and normalises normals (see the module docs).
+fn finish(path: &Path, raw: RawMesh) -> Result<TriangleMesh, MeshError> {
+    let n = raw.positions.len();
+    if u32::try_from(n).is_err() {
+        return Err(MeshError::TooManyVertices {
+            path: path.to_path_buf(),
+            count: n,
+        });
+    }
+    if let Some(i) = raw.positions.iter().position(|p| !p.is_finite()) {
+        return Err(MeshError::NonFinite {
+            path: path.to_path_buf(),
+            what: "vertex position",
+            index: i,
+        });
+    }
+    if let Some(normals) = &raw.normals {
+        if let Some(i) = normals.iter().position(|p| !p.is_finite()) {
+            return Err(MeshError::NonFinite {
+                path: path.to_path_buf(),
+                what: "vertex normal",
+                index: i,
+            });
+        }
+    }
+    let mut triangles = Vec::with_capacity(raw.triangles.len());
+    let mut dropped_degenerate = 0;
+    for (ti, t) in raw.triangles.iter().enumerate() {
+        if let Some(&bad) = t.iter().find(|&&i| i >= n as u64) {
+            return Err(MeshError::IndexOutOfRange {
+                path: path.to_path_buf(),
+                detail: format!("triangle {ti} refers to vertex {bad}, but there are {n} vertices"),
+            });
+        }
+        let t = [t[0] as u32, t[1] as u32, t[2] as u32];
+        let [a, b, c] = t.map(|i| raw.positions[i as usize]);
+        if is_degenerate(a, b, c) {
+            dropped_degenerate += 1;
+        } else {
+            triangles.push(t);
+        }
+    }
+    if triangles.is_empty() {
+        return Err(MeshError::NoTriangles {
+            path: path.to_path_buf(),
+            dropped_degenerate,
+        });
+    }
+    let mut repaired_normals = 0;
+    let normals = raw.normals.map(|mut normals| {
+        let bad: Vec<usize> = (0..normals.len())
+            .filter(|&i| normals[i].try_normalize().is_none())
+            .collect();
+        for n in normals.iter_mut() {
+            *n = n.normalize_or_zero();
+        }
+        if !bad.is_empty() {
+            repaired_normals = bad.len();
+            let mut sum = vec![DVec3::ZERO; normals.len()];
+            for t in &triangles {
+                let [a, b, c] = t.map(|i| raw.positions[i as usize]);
+                // |(b-a) x (c-a)| is twice the area: an area-weighted sum.
+                let fn_ = (b - a).cross(c - a);
+                for &i in t {
+                    sum[i as usize] += fn_;
+                }
+            }
+            for i in bad {
+                normals[i] = sum[i].try_normalize().unwrap_or(DVec3::Z);
+            }
+        }
+        normals
+    });
+    Ok(TriangleMesh {
+        positions: raw.positions,
+        triangles,
+        normals,
+        dropped_degenerate,
+        repaired_normals,
+    })
+}
