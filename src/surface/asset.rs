@@ -20,16 +20,27 @@
 
 use std::path::PathBuf;
 
-use glam::{DMat4, DVec2, DVec3};
+use glam::{DMat3, DMat4, DVec2, DVec3};
 
-/// Every triangle part of a mesh file, in file order (glTF: one part per primitive of every mesh
-/// node reachable from the default scene; OBJ: one part per `usemtl` run, or one part).
+/// Every triangle part of a mesh file, in file order (glTF: one part per triangle primitive of
+/// every mesh node reachable from the default scene; OBJ: one part per run of faces under the
+/// same `o` / `g` name and `usemtl` material). Read by
+/// [`crate::surface::mesh_io::load_asset`].
 #[derive(Debug, Clone, PartialEq, Default)]
 pub struct MeshAsset {
     /// The file the asset was read from.
     pub path: PathBuf,
     /// The parts, in file order.
     pub parts: Vec<AssetPart>,
+    /// Number of degenerate triangles in the parts (zero area in the world frame, in the sense
+    /// of [`crate::surface::mesh_io::DEGENERATE_REL_TOL`]): kept here, so that the index order
+    /// round-trips, but dropped by [`crate::surface::mesh_io::load_mesh`].
+    pub degenerate_triangles: usize,
+    /// What the file holds that the asset does not carry over, one line each, naming the part or
+    /// material: a base colour texture on a UV set other than TEXCOORD_0, a texture transform
+    /// (`KHR_texture_transform`, OBJ `map_Kd -o / -s / -t`), an OBJ `usemtl` naming no known
+    /// material, a part whose vertices have UVs or normals only in part.
+    pub warnings: Vec<String>,
 }
 
 /// One triangle list with one material: a glTF primitive or an OBJ `usemtl` run.
@@ -75,7 +86,38 @@ pub enum ImageSource {
 
 impl AssetPart {
     /// The part's vertex `i` in slidecast's world frame (Z up).
+    ///
+    /// For a glTF part this equals (as `f64` values) the vertex
+    /// [`crate::surface::mesh_io::load_mesh`] computes, `gltf_to_z_up(W p)`: `to_world` is `W`
+    /// with its rows permuted and negated, which commutes exactly with rounding.
     pub fn world_position(&self, i: usize) -> DVec3 {
         self.to_world.transform_point3(self.positions[i])
+    }
+
+    /// Whether `to_world` mirrors (negative determinant): the file's windings then face the
+    /// other way in the world, and [`Self::world_triangle`] flips them, as `load_mesh` does.
+    /// The determinant is that of the node matrix `W` (recovered exactly from `to_world`), the
+    /// same number `load_mesh` tests.
+    pub fn mirrored(&self) -> bool {
+        let m = self.to_world;
+        // to_world rows (x, y, z) are W's rows (x, -z, y): W's rows are (x, z, -y) of to_world.
+        let w = DMat3::from_cols(
+            DVec3::new(m.x_axis.x, m.x_axis.z, -m.x_axis.y),
+            DVec3::new(m.y_axis.x, m.y_axis.z, -m.y_axis.y),
+            DVec3::new(m.z_axis.x, m.z_axis.z, -m.z_axis.y),
+        );
+        w.determinant() < 0.0
+    }
+
+    /// Triangle `t`'s corners in the world frame, counter-clockwise seen from its front (the
+    /// file's order, or `[a, c, b]` when the part is [`Self::mirrored`]): the corners
+    /// `load_mesh` gives the same triangle.
+    pub fn world_triangle(&self, t: usize) -> [DVec3; 3] {
+        let [a, b, c] = self.triangles[t].map(|i| self.world_position(i as usize));
+        if self.mirrored() {
+            [a, c, b]
+        } else {
+            [a, b, c]
+        }
     }
 }

@@ -3,10 +3,12 @@
 //!
 //! [`load_mesh`] picks the reader by the file's extension (case-insensitive) and returns one
 //! [`TriangleMesh`]: all triangles of the file merged into one indexed list, `f64` positions,
-//! per-vertex unit normals when the file had them for every triangle.
+//! per-vertex unit normals when the file had them for every triangle. [`load_asset`] reads the
+//! same file as a [`MeshAsset`]: its parts as the user made them (UVs, index order, names, base
+//! colour), for the texture bake.
 //!
 //! Files: `mod.rs` (types, errors, dispatch, clean-up), `obj.rs` / `gltf.rs` (the readers behind
-//! [`load_mesh`]).
+//! [`load_mesh`]), `obj_asset.rs` / `mtl.rs` / `gltf_asset.rs` (behind [`load_asset`]).
 //!
 //! # Axes
 //! - **OBJ** coordinates are taken as they are: an OBJ point `(x, y, z)` is the slidecast point
@@ -41,15 +43,22 @@
 //!   renumbered).
 
 mod gltf;
+mod gltf_asset;
+mod mtl;
 mod obj;
+mod obj_asset;
 #[cfg(test)]
 mod tests;
+#[cfg(test)]
+mod tests_asset;
 
 use std::path::{Path, PathBuf};
 
 use glam::DVec3;
 
 pub use self::gltf::gltf_to_z_up;
+pub use self::gltf_asset::z_up_world;
+use crate::surface::asset::MeshAsset;
 
 /// Relative tolerance (dimensionless) below which a triangle counts as degenerate (zero area).
 ///
@@ -135,12 +144,14 @@ pub enum MeshError {
     /// The file is not valid OBJ / glTF: a malformed line or record, non-UTF-8 OBJ text, invalid
     /// JSON, a glTF that fails validation (e.g. POSITION without min/max), a node hierarchy that
     /// is not a tree, a primitive without positions, a required glTF extension that is not
-    /// supported (Draco, meshopt, mesh quantization).
+    /// supported (Draco, meshopt, mesh quantization); for [`load_asset`] also a bad `.mtl`
+    /// statement, a missing `.mtl` or texture image, a non-finite OBJ number or an OBJ face index
+    /// out of range (with its line).
     #[error("{}{}: {detail}", path.display(), line.map(|l| format!(":{l}")).unwrap_or_default())]
     Parse {
-        /// The mesh file.
+        /// The mesh file, or the `.mtl` file the error is in.
         path: PathBuf,
-        /// 1-based line of an OBJ file where the error was found, when it is known.
+        /// 1-based line of an OBJ or `.mtl` file where the error was found, when it is known.
         line: Option<usize>,
         /// What is wrong.
         detail: String,
@@ -210,6 +221,71 @@ pub fn load_mesh(path: &Path) -> Result<TriangleMesh, MeshError> {
         }
     };
     finish(path, raw)
+}
+
+/// Loads a mesh file as the user made it: every part with its own vertices, UVs, normals, index
+/// order, names and base colour (see [`crate::surface::asset`] for the conventions).
+///
+/// The extension picks the reader as in [`load_mesh`]. The parts describe the same triangles as
+/// [`load_mesh`]: concatenated in order, degenerate ones dropped, their
+/// [`world_triangle`](crate::surface::asset::AssetPart::world_triangle)s are `load_mesh`'s
+/// triangles, corner for corner, equal as `f64` values. Unlike `load_mesh`, degenerate triangles
+/// are kept (and counted in [`MeshAsset::degenerate_triangles`]), and vertices are not welded
+/// across parts.
+///
+/// - **glTF**: one part per `TRIANGLES` / `TRIANGLE_STRIP` / `TRIANGLE_FAN` primitive of every
+///   mesh node of the default scene, in the walk order of `load_mesh`. TEXCOORD_0 (float, or
+///   normalised `u8` / `u16`) as stored; `baseColorFactor`; `baseColorTexture`'s image as a file
+///   (the URI resolved against the glTF's folder, which must exist), a decoded `data:` URI or a
+///   buffer view's bytes. A texture on another UV set or with `KHR_texture_transform` is kept and
+///   reported in [`MeshAsset::warnings`].
+/// - **OBJ**: one part per run of faces under one `o` / `g` name and `usemtl` material; one vertex
+///   per distinct `v/vt/vn` triple of the part, in order of first use; polygons fanned in file
+///   order; `vt (s, t)` stored as `(s, 1 - t)`. `mtllib` files (relative to the OBJ's folder)
+///   give `Kd`, `d` / `Tr` and `map_Kd` (relative to the `.mtl`'s folder). A part's UVs (normals)
+///   are `None` unless every one of its vertices has a `vt` (`vn`).
+///
+/// Errors: as `load_mesh`'s, and a [`MeshError::Parse`] naming the file and line for a bad OBJ
+/// or `.mtl` statement, a non-finite OBJ number, a face index out of range, a missing `.mtl` or
+/// `map_Kd` image (naming the `.obj` or `.mtl` line that refers to it).
+pub fn load_asset(path: &Path) -> Result<MeshAsset, MeshError> {
+    let ext = path
+        .extension()
+        .and_then(|e| e.to_str())
+        .map(str::to_ascii_lowercase);
+    let mut asset = match ext.as_deref() {
+        Some("obj") => obj_asset::read_obj_asset(path)?,
+        Some("gltf") | Some("glb") => gltf_asset::read_gltf_asset(path)?,
+        _ => {
+            return Err(MeshError::UnsupportedExtension {
+                path: path.to_path_buf(),
+            });
+        }
+    };
+    let mut kept = 0usize;
+    for part in &asset.parts {
+        if u32::try_from(part.positions.len()).is_err() {
+            return Err(MeshError::TooManyVertices {
+                path: path.to_path_buf(),
+                count: part.positions.len(),
+            });
+        }
+        for t in 0..part.triangles.len() {
+            let [a, b, c] = part.world_triangle(t);
+            if is_degenerate(a, b, c) {
+                asset.degenerate_triangles += 1;
+            } else {
+                kept += 1;
+            }
+        }
+    }
+    if kept == 0 {
+        return Err(MeshError::NoTriangles {
+            path: path.to_path_buf(),
+            dropped_degenerate: asset.degenerate_triangles,
+        });
+    }
+    Ok(asset)
 }
 
 /// Merged, not yet checked geometry from one file.
