@@ -58,7 +58,7 @@ fn every_sample_mesh_agrees_with_load_mesh() {
             n += 1;
         }
     }
-    assert!(n >= 3, "expected the sample meshes, found {n}");
+    assert!(n >= 5, "expected the sample meshes, found {n}");
 }
 
 #[test]
@@ -587,4 +587,117 @@ fn base64_decodes_rfc_4648_vectors() {
     assert_eq!(decode_base64(&encode_base64(&bytes)).unwrap(), bytes);
     assert_eq!(decode_base64("Zm9v!"), None);
     assert_eq!(decode_base64("Z"), None);
+}
+
+fn sample(name: &str) -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("meshes")
+        .join(name)
+}
+
+/// meshes/screen_uv.obj, recomputed from its description in meshes/README.md: the fold at
+/// x = 0, y = 4.5, panels to (-+2.5, 3.5), z = 0.5..2.5; the left chart upright in u 0.02..0.48,
+/// the right one turned (height along u) in u 0.52..0.98; v = 1 - t.
+#[test]
+fn screen_uv_obj_has_two_charts_with_a_seam_at_the_fold() {
+    let a = load_asset(&sample("screen_uv.obj")).unwrap();
+    assert!(a.warnings.is_empty(), "{:?}", a.warnings);
+    assert_eq!(a.parts.len(), 2);
+    let l = (2.5f64 * 2.5 + 1.0).sqrt();
+    for (k, (p, name)) in a.parts.iter().zip(["left", "right"]).enumerate() {
+        assert_eq!(p.node_name.as_deref(), Some(name));
+        assert_eq!(p.material_name.as_deref(), Some("canvas"));
+        assert_eq!(p.base_color_factor, [1.0; 4]);
+        assert_eq!(
+            p.base_color_texture,
+            Some(ImageSource::File(sample("screen_canvas.png")))
+        );
+        assert_eq!((p.positions.len(), p.triangles.len()), (63, 96));
+        let uvs = p.uvs.as_ref().unwrap();
+        let normals = p.normals.as_ref().unwrap();
+        let want_n = DVec3::new(if k == 0 { 1.0 } else { -1.0 } / l, -2.5 / l, 0.0);
+        for (i, q) in p.positions.iter().enumerate() {
+            let s = q.x / 2.5; // -1..0 on the left panel, 0..1 on the right
+            assert!((q.y - (4.5 - s.abs())).abs() < 1e-12, "{name} {i}: {q}");
+            let (a, b) = (if k == 0 { s + 1.0 } else { s }, (q.z - 0.5) / 2.0);
+            assert!((0.0..=1.0).contains(&a) && (0.0..=1.0).contains(&b), "{q}");
+            let want = if k == 0 {
+                DVec2::new(0.02 + 0.46 * a, 1.0 - (0.05 + 0.9 * b))
+            } else {
+                DVec2::new(0.52 + 0.46 * b, 1.0 - (0.95 - 0.9 * a))
+            };
+            assert!(
+                (uvs[i] - want).length() < 1e-12,
+                "{name} {i}: {} vs {want}",
+                uvs[i]
+            );
+            assert!((normals[i] - want_n).length() < 1e-9, "{name} {i}");
+        }
+        // Counter-clockwise seen from the origin: the geometric normals face it.
+        for t in 0..p.triangles.len() {
+            let [a, b, c] = p.world_triangle(t);
+            let g = (b - a).cross(c - a);
+            assert!(g.dot(-a) > 0.0, "{name} triangle {t} faces away");
+        }
+    }
+    // The seam: the fold's 7 positions are in both parts, with different UVs.
+    let fold = |p: &AssetPart| -> Vec<(DVec3, DVec2)> {
+        let uvs = p.uvs.as_ref().unwrap();
+        (0..p.positions.len())
+            .filter(|&i| p.positions[i].x == 0.0)
+            .map(|i| (p.positions[i], uvs[i]))
+            .collect()
+    };
+    let (fl, fr) = (fold(&a.parts[0]), fold(&a.parts[1]));
+    assert_eq!(fl.len(), 7);
+    assert_eq!(
+        fl.iter().map(|f| f.0).collect::<Vec<_>>(),
+        fr.iter().map(|f| f.0).collect::<Vec<_>>()
+    );
+    assert!(fl.iter().zip(&fr).all(|(l, r)| (l.1 - r.1).length() > 0.04));
+}
+
+/// meshes/screen_uv.gltf, recomputed: local (2.5 sin th, 0.5 + 2 s, -4 cos th), UV
+/// (0.05 + 0.9 s, 0.05 + 0.9 (th + 35 deg) / 70 deg).
+#[test]
+fn screen_uv_gltf_uvs_follow_the_arc() {
+    let a = load_asset(&sample("screen_uv.gltf")).unwrap();
+    assert!(a.warnings.is_empty(), "{:?}", a.warnings);
+    assert_eq!(a.parts.len(), 1);
+    let p = &a.parts[0];
+    assert_eq!(
+        (
+            p.node_name.as_deref(),
+            p.mesh_name.as_deref(),
+            p.material_name.as_deref()
+        ),
+        (Some("screen_uv"), Some("screen_uv"), Some("canvas"))
+    );
+    assert_eq!(
+        p.base_color_factor,
+        [1.0, f64::from(0.9f32), f64::from(0.8f32), 1.0]
+    );
+    assert_eq!(
+        p.base_color_texture,
+        Some(ImageSource::File(sample("screen_canvas.png")))
+    );
+    assert_eq!((p.positions.len(), p.triangles.len()), (153, 256));
+    let uvs = p.uvs.as_ref().unwrap();
+    for (i, q) in p.positions.iter().enumerate() {
+        let th = (q.x / 2.5).atan2(-q.z / 4.0).to_degrees();
+        let s = (q.y - 0.5) / 2.0;
+        let want = DVec2::new(0.05 + 0.9 * s, 0.05 + 0.9 * (th + 35.0) / 70.0);
+        assert!(
+            (uvs[i] - want).length() < 1e-6,
+            "vertex {i}: {} vs {want}",
+            uvs[i]
+        );
+        // In the world (Z up): y 2.98..3.96, z 0.5..2.5 (meshes/README.md).
+        let w = p.world_position(i);
+        assert!(
+            (2.97..3.97).contains(&w.y) && (0.5..=2.5).contains(&w.z),
+            "{w}"
+        );
+    }
+    assert!(!p.mirrored());
 }
