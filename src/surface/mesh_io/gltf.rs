@@ -55,6 +55,17 @@ pub(super) fn open_gltf(path: &Path) -> Result<OpenGltf, MeshError> {
             format!("required glTF extension {ext} is not supported"),
         ));
     }
+    // External buffer files are checked like the mesh file before the importer reads them.
+    for buffer in document.buffers() {
+        if let gltf::buffer::Source::Uri(uri) = buffer.source() {
+            // A missing file is left to the importer (Unreadable, as before).
+            if let Some(file) = super::gltf_asset::resolve_uri(path, uri) {
+                if file.exists() {
+                    super::check_mesh_file(&file)?;
+                }
+            }
+        }
+    }
     let buffers = gltf::import_buffers(&document, path.parent(), blob).map_err(gltf_error)?;
     Ok(OpenGltf { document, buffers })
 }

@@ -194,9 +194,10 @@ fn image_source(
     }
 }
 
-/// A relative URI reference, percent-decoded, against the folder of `path`; `None` for a URI
-/// with a scheme (`http:`, `file:`), an absolute path, or a percent-encoding that is not UTF-8.
-fn resolve_uri(path: &Path, uri: &str) -> Option<PathBuf> {
+/// A relative URI reference, percent-decoded, against the folder of `path`; `None` for a `data:`
+/// URI or one with another scheme (`http:`, `file:`), an absolute path, or a percent-encoding
+/// that is not UTF-8.
+pub(super) fn resolve_uri(path: &Path, uri: &str) -> Option<PathBuf> {
     let scheme = uri.split_once(':').is_some_and(|(s, _)| {
         !s.is_empty()
             && s.chars()

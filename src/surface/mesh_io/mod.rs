@@ -69,6 +69,34 @@ use crate::surface::asset::MeshAsset;
 /// are kept: the ray caster handles them.
 pub const DEGENERATE_REL_TOL: f64 = 1e-12;
 
+/// Largest mesh file read, in bytes: 2 GiB. [`load_mesh`] and [`load_asset`] refuse a bigger file
+/// (and an `.mtl` or external glTF buffer over it) before reading it, as they refuse anything
+/// that is not a regular file (a directory, `/dev/zero`, a pipe), so that a hostile path cannot
+/// make them read without bound. 2 GiB is about 40 M OBJ triangles, far beyond what a projection
+/// screen needs, and within what the loaders can hold in memory.
+pub const MAX_MESH_FILE_BYTES: u64 = 2 << 30;
+
+/// Refuses what is not a regular file of at most [`MAX_MESH_FILE_BYTES`] (following symlinks),
+/// before any byte is read.
+pub(crate) fn check_mesh_file(path: &Path) -> Result<(), MeshError> {
+    let meta = std::fs::metadata(path).map_err(|e| MeshError::Unreadable {
+        path: path.to_path_buf(),
+        detail: e.to_string(),
+    })?;
+    if !meta.is_file() {
+        return Err(MeshError::NotAFile {
+            path: path.to_path_buf(),
+        });
+    }
+    if meta.len() > MAX_MESH_FILE_BYTES {
+        return Err(MeshError::TooLarge {
+            path: path.to_path_buf(),
+            bytes: meta.len(),
+        });
+    }
+    Ok(())
+}
+
 /// A triangle mesh in slidecast's world frame (Z up, metres), as read by [`load_mesh`].
 #[derive(Debug, Clone, PartialEq, Default)]
 pub struct TriangleMesh {
@@ -134,6 +162,26 @@ pub enum MeshError {
         path: PathBuf,
         /// What failed, as the operating system or the glTF reader said it.
         detail: String,
+    },
+    /// The path (or an `.mtl` or glTF buffer file it refers to) is not a regular file: a
+    /// directory, a device such as `/dev/zero`, a pipe.
+    #[error("{}: not a regular file (a directory, device or pipe)", path.display())]
+    NotAFile {
+        /// The path.
+        path: PathBuf,
+    },
+    /// The file (or an `.mtl` or glTF buffer file it refers to) is bigger than
+    /// [`MAX_MESH_FILE_BYTES`].
+    #[error(
+        "{}: {bytes} bytes, over the {} byte limit of a mesh file (MAX_MESH_FILE_BYTES)",
+        path.display(),
+        MAX_MESH_FILE_BYTES
+    )]
+    TooLarge {
+        /// The file.
+        path: PathBuf,
+        /// Its size in bytes.
+        bytes: u64,
     },
     /// The file's extension is none of `.obj`, `.gltf`, `.glb` (case-insensitive).
     #[error("{}: unsupported mesh file extension (expected .obj, .gltf or .glb)", path.display())]
@@ -211,6 +259,9 @@ pub fn load_mesh(path: &Path) -> Result<TriangleMesh, MeshError> {
         .extension()
         .and_then(|e| e.to_str())
         .map(str::to_ascii_lowercase);
+    if matches!(ext.as_deref(), Some("obj" | "gltf" | "glb")) {
+        check_mesh_file(path)?;
+    }
     let raw = match ext.as_deref() {
         Some("obj") => obj::read_obj(path)?,
         Some("gltf") | Some("glb") => self::gltf::read_gltf(path)?,
@@ -253,6 +304,9 @@ pub fn load_asset(path: &Path) -> Result<MeshAsset, MeshError> {
         .extension()
         .and_then(|e| e.to_str())
         .map(str::to_ascii_lowercase);
+    if matches!(ext.as_deref(), Some("obj" | "gltf" | "glb")) {
+        check_mesh_file(path)?;
+    }
     let mut asset = match ext.as_deref() {
         Some("obj") => obj_asset::read_obj_asset(path)?,
         Some("gltf") | Some("glb") => gltf_asset::read_gltf_asset(path)?,

@@ -52,6 +52,7 @@ pub(super) fn split_first_word(line: &str) -> (&str, &str) {
 
 /// Reads the materials of one `.mtl` file; errors name the file and line.
 pub(super) fn read_mtl(path: &Path) -> Result<Vec<ObjMaterial>, MeshError> {
+    super::check_mesh_file(path)?;
     let bytes = std::fs::read(path).map_err(|e| MeshError::Unreadable {
         path: path.to_path_buf(),
         detail: e.to_string(),

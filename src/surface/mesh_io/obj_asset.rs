@@ -244,11 +244,12 @@ fn find_mtllib(folder: &Path, rest: &str) -> Result<Vec<PathBuf>, String> {
         return Err("mtllib without a file name".to_owned());
     }
     let whole = folder.join(rest);
-    if whole.is_file() {
+    // exists(), not is_file(): a directory or device is refused by read_mtl, as NotAFile.
+    if whole.exists() {
         return Ok(vec![whole]);
     }
     let words: Vec<PathBuf> = rest.split_whitespace().map(|w| folder.join(w)).collect();
-    if words.len() > 1 && words.iter().all(|p| p.is_file()) {
+    if words.len() > 1 && words.iter().all(|p| p.exists()) {
         return Ok(words);
     }
     Err(format!(

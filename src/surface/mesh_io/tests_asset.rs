@@ -701,3 +701,64 @@ fn screen_uv_gltf_uvs_follow_the_arc() {
     }
     assert!(!p.mirrored());
 }
+
+/// Issue 14: a path that is not a regular file, or a file over the size limit, is refused before
+/// it is read (reading /dev/zero would never end).
+#[test]
+fn non_files_and_oversized_files_are_refused_before_reading() {
+    let dir = tempfile::tempdir().unwrap();
+    let zero = dir.path().join("zero.obj");
+    std::os::unix::fs::symlink("/dev/zero", &zero).unwrap();
+    let folder = dir.path().join("folder.gltf");
+    std::fs::create_dir(&folder).unwrap();
+    for p in [&zero, &folder] {
+        assert!(
+            matches!(load_mesh(p), Err(MeshError::NotAFile { .. })),
+            "{p:?}"
+        );
+        let e = load_asset(p).unwrap_err();
+        assert!(matches!(e, MeshError::NotAFile { .. }), "{e}");
+        assert!(e.to_string().contains("not a regular file"), "{e}");
+    }
+    // Sparse: one byte over the limit costs no disk.
+    let big = dir.path().join("big.glb");
+    std::fs::File::create(&big)
+        .unwrap()
+        .set_len(MAX_MESH_FILE_BYTES + 1)
+        .unwrap();
+    for e in [load_mesh(&big).unwrap_err(), load_asset(&big).unwrap_err()] {
+        assert!(
+            matches!(e, MeshError::TooLarge { bytes, .. } if bytes == MAX_MESH_FILE_BYTES + 1),
+            "{e}"
+        );
+        assert!(e.to_string().contains("big.glb"), "{e}");
+    }
+    // The files a mesh refers to: a .gltf buffer and an .mtl.
+    let (mut root, blob) = asset_gltf(b"unused");
+    root["buffers"][0]["uri"] = json!("dev%20zero.bin");
+    root["images"] = json!([{"uri": png_uri(&blob)}, {"uri": png_uri(&blob)}]);
+    std::os::unix::fs::symlink("/dev/zero", dir.path().join("dev zero.bin")).unwrap();
+    let g = write(&dir, "b.gltf", root.to_string().as_bytes());
+    for e in [load_mesh(&g).unwrap_err(), load_asset(&g).unwrap_err()] {
+        assert!(
+            matches!(&e, MeshError::NotAFile { path } if path.ends_with("dev zero.bin")),
+            "{e}"
+        );
+    }
+    std::os::unix::fs::symlink("/dev/zero", dir.path().join("z.mtl")).unwrap();
+    let o = write(
+        &dir,
+        "m.obj",
+        b"mtllib z.mtl\nv 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n",
+    );
+    let e = load_asset(&o).unwrap_err();
+    assert!(
+        matches!(&e, MeshError::NotAFile { path } if path.ends_with("z.mtl")),
+        "{e}"
+    );
+}
+
+/// A data: URI holding `bytes`.
+fn png_uri(bytes: &[u8]) -> String {
+    format!("data:image/png;base64,{}", encode_base64(&bytes[..8]))
+}
