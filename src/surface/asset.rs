@@ -43,7 +43,8 @@ pub struct MeshAsset {
     pub warnings: Vec<String>,
 }
 
-/// One triangle list with one material: a glTF primitive or an OBJ `usemtl` run.
+/// One triangle list with one material: a glTF primitive, or an OBJ run of faces under one `o` /
+/// `g` name and one `usemtl` material.
 #[derive(Debug, Clone, PartialEq, Default)]
 pub struct AssetPart {
     /// The glTF node's name, or the OBJ `o` / `g` name in force, when the file gave one.

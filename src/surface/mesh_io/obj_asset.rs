@@ -8,6 +8,8 @@
 //! last one); any other reference is an error naming the line.
 
 use std::collections::HashMap;
+
+use rustc_hash::FxHashMap;
 use std::path::{Path, PathBuf};
 
 use glam::{DMat4, DVec2, DVec3};
@@ -24,7 +26,7 @@ struct PartBuilder {
     node_name: Option<String>,
     material_name: Option<String>,
     /// Vertex index of each distinct corner, in order of first use.
-    index: HashMap<Corner, u32>,
+    index: FxHashMap<Corner, u32>,
     corners: Vec<Corner>,
     triangles: Vec<[u32; 3]>,
 }
@@ -34,7 +36,7 @@ impl PartBuilder {
         PartBuilder {
             node_name,
             material_name,
-            index: HashMap::new(),
+            index: FxHashMap::default(),
             corners: Vec::new(),
             triangles: Vec::new(),
         }
