@@ -41,9 +41,10 @@ const MAP_OPTIONS: &[(&str, usize, usize)] = &[
     ("-type", 1, 1),
 ];
 
-/// The first whitespace-separated word of a line and the rest after it (not trimmed at the end).
+/// The first whitespace-separated word of a line and the rest after it (not trimmed at the end);
+/// a byte-order mark (which some Windows editors put at the start of a file) is skipped.
 pub(super) fn split_first_word(line: &str) -> (&str, &str) {
-    let line = line.trim_start();
+    let line = line.trim_start_matches('\u{feff}').trim_start();
     match line.find(char::is_whitespace) {
         Some(i) => (&line[..i], &line[i..]),
         None => (line, ""),

@@ -762,3 +762,29 @@ fn non_files_and_oversized_files_are_refused_before_reading() {
 fn png_uri(bytes: &[u8]) -> String {
     format!("data:image/png;base64,{}", encode_base64(&bytes[..8]))
 }
+
+#[test]
+fn obj_and_mtl_with_a_byte_order_mark_and_crlf_lines() {
+    let dir = tempfile::tempdir().unwrap();
+    write(&dir, "c.png", b"");
+    write(
+        &dir,
+        "c.mtl",
+        "\u{feff}newmtl c\r\nKd 0.5 0.5 0.5\r\nmap_Kd c.png\r\n".as_bytes(),
+    );
+    let p = write(
+        &dir,
+        "c.obj",
+        "\u{feff}mtllib c.mtl\r\nv 0 0 0\r\nv 1 0 0\r\nv 0 1 0\r\nvt 0 0\r\ng n\r\nusemtl c\r\nf 1/1 2/1 3/1\r\n"
+            .as_bytes(),
+    );
+    let a = load_asset(&p).unwrap();
+    let part = &a.parts[0];
+    assert_eq!(part.node_name.as_deref(), Some("n"));
+    assert_eq!(part.base_color_factor, [0.5, 0.5, 0.5, 1.0]);
+    assert_eq!(
+        part.base_color_texture,
+        Some(ImageSource::File(dir.path().join("c.png")))
+    );
+    assert_eq!(part.uvs.as_ref().unwrap(), &vec![DVec2::new(0.0, 1.0); 3]);
+}
