@@ -80,6 +80,12 @@ impl Progress for Bar {
             .set_message(format!("{item}: round {round}, {triangles} triangles"));
         self.show_if_slow();
     }
+    fn rows(&self, done: usize, total: usize) {
+        let item = self.item.lock().unwrap_or_else(|e| e.into_inner()).clone();
+        self.bar
+            .set_message(format!("{item}: texel row {done} of {total}"));
+        self.show_if_slow();
+    }
     fn item_done(&self) {
         self.bar.inc(1);
         self.show_if_slow();
@@ -420,6 +426,24 @@ fn render_command(
 
 fn print_report(report: &BakeReport) {
     for item in &report.items {
+        if let Some(t) = &item.texture {
+            let s = &t.stats;
+            eprintln!(
+                "{}: {} texels ({} on the charts, {} lit, {} margin), {} shadow rays, {:.2} s; at most {:.2} slide texels per texel where lit (size {} x {} would make it 1); wrote {}",
+                item.node,
+                s.texels,
+                s.chart_texels,
+                s.lit_texels,
+                s.margin_texels,
+                s.shadow_rays,
+                s.time.as_secs_f64(),
+                s.slide_texels_per_texel,
+                s.size_for_one[0],
+                s.size_for_one[1],
+                t.png.display()
+            );
+            continue;
+        }
         let s = &item.stats;
         let verdict = if s.error_max <= item.tolerance {
             "within"

@@ -18,6 +18,10 @@ pub trait Progress: Sync {
     fn round(&self, round: u32, triangles: usize) {
         let _ = (round, triangles);
     }
+    /// A texture bake of the current item has finished `done` of its `total` texel rows.
+    fn rows(&self, done: usize, total: usize) {
+        let _ = (done, total);
+    }
     /// The current item is done.
     fn item_done(&self) {}
 }

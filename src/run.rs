@@ -10,6 +10,8 @@
 //! Errors are split the way the command line reports them: bad input (the scene, its images and
 //! meshes, the output path) against internal failures (writing the file).
 
+mod texture;
+
 use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};
 
@@ -31,6 +33,9 @@ use crate::scene::{Scene, SceneError};
 
 pub use crate::export::encode::Encoding;
 use rayon::prelude::*;
+pub use texture::{
+    TextureImages, bake_texture_at, texture_images, texture_input, texture_png_path,
+};
 
 /// Why a bake failed.
 #[derive(Debug, thiserror::Error)]
@@ -72,6 +77,18 @@ pub struct ItemReport {
     pub encoding: Encoding,
     /// Frames baked (1 for an item that does not move).
     pub frames: usize,
+    /// A texture item's own figures and the PNG it wrote.
+    pub texture: Option<TextureReport>,
+}
+
+/// What a `[[texture]]` item measured and where its PNG went.
+#[derive(Clone, Debug)]
+pub struct TextureReport {
+    pub stats: crate::bake::texture::TextureStats,
+    /// Where the PNG is written, beside the glTF (or the table's `file`).
+    pub png: PathBuf,
+    /// The baked image's index in the document's images.
+    pub image: usize,
 }
 
 /// What a bake wrote and measured.
@@ -157,10 +174,17 @@ pub fn bake_scene_watched(
         pose: started.elapsed(),
         ..Timings::default()
     };
-    let (export, items) = build_export(scene, &poses, options, progress, &mut timings);
+    let (export, items) = build_export(scene, &poses, &file, options, progress, &mut timings);
     let stats = write_scene(&file, &export)?;
     timings.encode += stats.encode_time;
     timings.write = stats.write_time;
+    let written = Instant::now();
+    let mut pngs = crate::export::files::Staging::new();
+    for t in items.iter().filter_map(|i| i.texture.as_ref()) {
+        pngs.stage(&t.png, &export.images[t.image].encoded)?;
+    }
+    pngs.commit()?;
+    timings.write += written.elapsed();
     Ok(BakeReport {
         file,
         bytes: stats.bytes,
@@ -342,6 +366,7 @@ impl ItemSink<'_> {
             tolerance: self.tolerance,
             encoding,
             frames: baked.len(),
+            texture: None,
         });
     }
 }
@@ -367,6 +392,8 @@ impl ClipInputs<'_> {
         progress: &'a dyn Progress,
     ) -> Option<ClipInputs<'a>> {
         Some(match item.kind() {
+            // baked by `texture::add_texture`, not as a clip of meshes
+            ItemKind::Texture(_) => return None,
             ItemKind::Projection(i) => ClipInputs::Projection(
                 poses
                     .iter()
@@ -436,10 +463,12 @@ fn clip_stats(frames: &[BakedMesh]) -> BakeStats {
     s
 }
 
-/// Builds the document for a scene's poses (one pose: a still; more: an animation).
+/// Builds the document for a scene's poses (one pose: a still; more: an animation); `file` is
+/// where it will be written (texture PNGs go beside it).
 fn build_export(
     scene: &Scene,
     poses: &[Pose],
+    file: &Path,
     options: &BakeOptions,
     progress: &dyn Progress,
     timings: &mut Timings,
@@ -453,7 +482,9 @@ fn build_export(
     add_images(&mut export, scene);
     let items = scene.items();
     let surfaces = if scene.output.surfaces {
-        scene.surfaces.len()
+        (0..scene.surfaces.len())
+            .filter(|&i| !scene.is_textured(i))
+            .count()
     } else {
         0
     };
@@ -470,6 +501,13 @@ fn build_export(
         progress,
     };
     for item in &items {
+        if let ItemKind::Texture(i) = item.kind() {
+            let report = timed(&mut compute, || {
+                texture::add_texture(sink.export, scene, poses, i, file, options, progress)
+            });
+            sink.items.push(report);
+            continue;
+        }
         // a still item is baked at the first frame only
         let which: &[Pose] = if item.moves() { poses } else { &poses[..1] };
         let Some(inputs) = ClipInputs::new(scene, item, which, options, progress) else {
@@ -565,6 +603,10 @@ fn add_surfaces(
         .fold(crate::geom::Aabb::EMPTY, |b, s| b.union(s.bounds()))
         .diagonal();
     for (i, def) in scene.surfaces.iter().enumerate() {
+        if scene.is_textured(i) {
+            // the texture node carries the surface itself
+            continue;
+        }
         let which: &[Pose] = if def.moves() { poses } else { &poses[..1] };
         progress.item(&format!("surface:{}", def.name), which.len());
         let frames: Vec<ExportMesh> = timed(compute, || {
@@ -641,13 +683,26 @@ pub fn load(path: Option<&Path>) -> Result<Scene, SceneError> {
 /// the sweep): the same checks as [`bake_scene`], every frame posed, `build_export`'s meshes.
 pub fn build_export_for(scene: &Scene, options: &BakeOptions) -> Result<ExportScene, BakeError> {
     let poses = checked_poses(scene)?;
-    Ok(build_export(scene, &poses, options, &Silent, &mut Timings::default()).0)
+    let file = options
+        .output
+        .clone()
+        .unwrap_or_else(|| scene.output.file.clone());
+    Ok(build_export(
+        scene,
+        &poses,
+        &file,
+        options,
+        &Silent,
+        &mut Timings::default(),
+    )
+    .0)
 }
 
 /// Every frame's pose, after checking that no two items share a node
 /// ([`Scene::check_unique_nodes`]) and that every expression is finite at every frame.
 fn checked_poses(scene: &Scene) -> Result<Vec<Pose>, BakeError> {
     scene.check_unique_nodes()?;
+    scene.check_still_textures()?;
     scene.check_frames()?;
     Ok((0..scene.output.frames)
         .into_par_iter()

@@ -33,8 +33,11 @@ fn check_readback(path: &Path, tolerance: f64) -> Vec<String> {
         "{}: no projector node",
         path.display()
     );
+    // a surface with a [[texture]] is written as its texture node instead of its grey copy
     assert!(
-        names.iter().any(|n| n.starts_with("surface:")),
+        names
+            .iter()
+            .any(|n| n.starts_with("surface:") || n.starts_with("texture:")),
         "{}: no surface node",
         path.display()
     );
@@ -42,6 +45,11 @@ fn check_readback(path: &Path, tolerance: f64) -> Vec<String> {
     let mut projections = Vec::new();
     for node in doc.nodes() {
         let Some(name) = node.name() else { continue };
+        if name.starts_with("texture:") {
+            check_texture_node(&node, &buffers, &images);
+            projections.push(name.to_string());
+            continue;
+        }
         // baked items: projections, illusion clouds and reflections
         let Some(kind) = ["projection", "illusion", "reflection"]
             .into_iter()
@@ -94,6 +102,51 @@ fn check_readback(path: &Path, tolerance: f64) -> Vec<String> {
     }
     assert!(!projections.is_empty(), "{}: no baked node", path.display());
     projections
+}
+
+/// A `texture:<surface>` node: the surface's mesh with its UVs in 0..1 and an unlit material
+/// showing a baked image that is not empty (some texel lit above black).
+fn check_texture_node(
+    node: &gltf::Node,
+    buffers: &[gltf::buffer::Data],
+    images: &[gltf::image::Data],
+) {
+    let name = node.name().unwrap_or_default();
+    let mesh = node.mesh().expect("texture node has a mesh");
+    for prim in mesh.primitives() {
+        for sem in [
+            gltf::Semantic::Positions,
+            gltf::Semantic::Normals,
+            gltf::Semantic::TexCoords(0),
+        ] {
+            assert!(prim.get(&sem).is_some(), "{name}: no {sem:?}");
+        }
+        let info = prim
+            .material()
+            .pbr_metallic_roughness()
+            .base_color_texture()
+            .unwrap_or_else(|| panic!("{name}: no base colour texture"));
+        let image = &images[info.texture().source().index()];
+        assert!(
+            image.pixels.iter().any(|&b| b > 0),
+            "{name}: the baked image is black"
+        );
+        let reader = prim.reader(|b| Some(&buffers[b.index()]));
+        assert!(
+            reader
+                .read_tex_coords(0)
+                .unwrap()
+                .into_f32()
+                .all(|uv| uv.iter().all(|c| c.is_finite()))
+        );
+    }
+    let extras: serde_json::Value =
+        serde_json::from_str(node.extras().as_ref().expect("extras").get()).unwrap();
+    assert_eq!(extras["slidecast"]["kind"], "texture", "{name}");
+    assert!(
+        extras["slidecast"]["lit_texels"].as_u64().unwrap() > 0,
+        "{name}: nothing lit"
+    );
 }
 
 fn external_checks(path: &Path, projections: &[String]) {

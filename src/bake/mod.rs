@@ -11,6 +11,7 @@
 //! - [`error`]: the texture error in texels that drives refinement and is reported.
 //! - [`illusion`]: the illusion cloud, congruent copies of the slide triangles on the eye's rays
 //!   (perspective-three-point per triangle), visible from the eye only.
+//! - [`texture`]: the projections onto a surface baked into its own UV texture, per texel.
 //! - [`clip`]: exact clipping of triangles against the slide rectangle and the slide plane.
 
 pub mod clip;
@@ -19,6 +20,7 @@ pub mod illusion;
 pub mod projection;
 pub mod refine;
 pub mod reflection;
+pub mod texture;
 
 use glam::DVec3;
 

@@ -207,7 +207,8 @@ impl Layer {
     /// The texture size of a pixel's item, texels (`None` for untextured items).
     pub fn texels(&self, scene: &Scene, item: u32) -> Option<DVec2> {
         let image = self.items[item as usize].image?;
-        let rgba = &scene.slides[image].image.rgba;
+        // a baked texture's image (after the slides) has no slide size: not compared
+        let rgba = &scene.slides.get(image)?.image.rgba;
         Some(DVec2::new(rgba.width() as f64, rgba.height() as f64))
     }
 }
@@ -331,6 +332,21 @@ pub fn textures(scene: &Scene) -> Vec<Texture> {
         .collect()
 }
 
+/// The textures of a document's images: the scene's slides, then every image the bake added
+/// after them (the `[[texture]]` bakes' PNGs, decoded), so that a `texture:*` node shows its
+/// baked picture. An image that does not decode shows grey (it cannot happen for the bake's own
+/// PNGs).
+fn document_textures(scene: &Scene, export: &crate::export::ExportScene) -> Vec<Texture> {
+    let mut out = textures(scene);
+    for img in export.images.iter().skip(out.len()) {
+        let rgba = image::load_from_memory(&img.encoded)
+            .map(|d| d.into_rgba8())
+            .unwrap_or_else(|_| RgbaImage::from_pixel(1, 1, image::Rgba([204, 204, 204, 255])));
+        out.push(Texture::new(&rgba));
+    }
+    out
+}
+
 /// What `slidecast render` renders.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum RenderMode {
@@ -414,7 +430,7 @@ pub fn render(
         out.bake_seconds = clock.elapsed().as_secs_f64();
         let clock = std::time::Instant::now();
         let t = pose.t;
-        let layer = raster::rasterize(&export, &camera, t, &textures);
+        let layer = raster::rasterize(&export, &camera, t, &document_textures(scene, &export));
         out.raster_seconds = clock.elapsed().as_secs_f64();
         Some(layer)
     };
@@ -456,7 +472,7 @@ pub fn render_layers(
             no_refine: options.no_refine,
         },
     )?;
-    let raster = raster::rasterize(&export, &camera, pose.t, &textures);
+    let raster = raster::rasterize(&export, &camera, pose.t, &document_textures(scene, &export));
     let maps = reference::maps(scene, &pose);
     let reference = reference::render_reference(scene, &pose, &maps, &camera, &textures);
     Ok((raster, reference))

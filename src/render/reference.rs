@@ -167,6 +167,9 @@ pub fn maps<'a>(scene: &'a Scene, pose: &'a Pose) -> Vec<Box<dyn ReferenceMap + 
             }
             // An illusion's triangles lie off every surface: its reference needs its own map kind.
             ItemKind::Illusion(_) => {}
+            // A texture node carries the surface's own UVs, exact by construction: no UV error
+            // to measure, so no reference map (the raster shows its baked picture).
+            ItemKind::Texture(_) => {}
         }
     }
     out

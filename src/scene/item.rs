@@ -1,5 +1,5 @@
-//! The baked items of a scene: what each `[[projection]]`, `[[reflection]]` and `[[illusion]]`
-//! becomes, decided once for everyone who needs it (the bake and its report, the reference
+//! The baked items of a scene: what each `[[projection]]`, `[[reflection]]`, `[[illusion]]` and
+//! `[[texture]]` becomes, decided once for everyone who needs it (the bake and its report, the reference
 //! render, the checks).
 //!
 //! An [`Item`] is one table's baked output: its [`ItemKind`] (which table, which entry), the node
@@ -11,8 +11,9 @@
 //! expressions depend on `t` counts as moving even where their values happen to agree at every
 //! frame (the frames are then identical and written as a still, design.md).
 //!
-//! [`Scene::items`] lists the items in the order they are baked and written: the projections,
-//! then the reflections, then the illusions, each in file order. Node names join scene names with
+//! [`Scene::items`] lists the items in the order they are baked and written: the projections
+//! (but those onto a surface with a `[[texture]]`, which the texture carries), then the
+//! reflections, the illusions and the textures (`texture:<surface>`), each in file order. Node names join scene names with
 //! `:`, so two items can be written as one node (two tables with the same projector and surface,
 //! or projector `a:b` on surface `c` and projector `a` on surface `b:c`);
 //! [`Scene::check_unique_nodes`] finds that before anything is baked.
@@ -28,6 +29,8 @@ pub enum ItemKind {
     Reflection(usize),
     /// `[[illusion]]` `i`: the cloud of slide triangles that looks like a projection from the eye.
     Illusion(usize),
+    /// `[[texture]]` `i`: the projections onto a surface baked into its own UV texture.
+    Texture(usize),
 }
 
 impl ItemKind {
@@ -38,13 +41,17 @@ impl ItemKind {
             ItemKind::Projection(_) => "projection",
             ItemKind::Reflection(_) => "reflection",
             ItemKind::Illusion(_) => "illusion",
+            ItemKind::Texture(_) => "texture",
         }
     }
 
     /// The index in its table.
     pub fn index(self) -> usize {
         match self {
-            ItemKind::Projection(i) | ItemKind::Reflection(i) | ItemKind::Illusion(i) => i,
+            ItemKind::Projection(i)
+            | ItemKind::Reflection(i)
+            | ItemKind::Illusion(i)
+            | ItemKind::Texture(i) => i,
         }
     }
 }
@@ -183,6 +190,20 @@ impl Item {
         Item::new(scene, ItemKind::Illusion(i), &names, slide, il.line, inputs)
     }
 
+    /// The item of `[[texture]]` `i`: the surface and every projection it bakes (their lamps,
+    /// slides and brightness). Its slide is the first projection's (the texture shows them all).
+    pub fn texture(scene: &Scene, i: usize) -> Item {
+        let t = &scene.textures[i];
+        let names = [&scene.surfaces[t.surface].name];
+        let mut inputs = vec![Input::Surface(t.surface)];
+        for &p in &t.projections {
+            inputs.push(Input::Projector(scene.projections[p].projector));
+            inputs.push(Input::Brightness(p));
+        }
+        let slide = scene.projectors[scene.projections[t.projections[0]].projector].slide;
+        Item::new(scene, ItemKind::Texture(i), &names, slide, t.line, inputs)
+    }
+
     /// The item of `kind`, its node `<kind>:<names joined by ':'>`, judged on `scene`.
     fn new(
         scene: &Scene,
@@ -247,12 +268,47 @@ impl Item {
 }
 
 impl Scene {
-    /// Every baked item, in the order they are baked and written (see the module doc).
+    /// Every baked item, in the order they are baked and written (see the module doc). A
+    /// projection onto a surface that has a `[[texture]]` is no item of its own: the texture
+    /// carries it.
     pub fn items(&self) -> Vec<Item> {
-        let projections = (0..self.projections.len()).map(|i| Item::projection(self, i));
+        let projections = (0..self.projections.len())
+            .filter(|&i| !self.is_textured(self.projections[i].surface))
+            .map(|i| Item::projection(self, i));
         let reflections = (0..self.reflections.len()).map(|i| Item::reflection(self, i));
         let illusions = (0..self.illusions.len()).map(|i| Item::illusion(self, i));
-        projections.chain(reflections).chain(illusions).collect()
+        let textures = (0..self.textures.len()).map(|i| Item::texture(self, i));
+        projections
+            .chain(reflections)
+            .chain(illusions)
+            .chain(textures)
+            .collect()
+    }
+
+    /// Whether surface `i` has a `[[texture]]` (its decals and grey copy are not written).
+    pub fn is_textured(&self, i: usize) -> bool {
+        self.textures.iter().any(|t| t.surface == i)
+    }
+
+    /// Bad input when a `[[texture]]` changes over the clip (its surface, a lamp, a slide or a
+    /// brightness depends on `t`): textures are baked as stills only.
+    pub fn check_still_textures(&self) -> Result<(), SceneError> {
+        match (0..self.textures.len())
+            .map(|i| Item::texture(self, i))
+            .find(Item::moves)
+        {
+            None => Ok(()),
+            Some(item) => Err(SceneError::Invalid {
+                path: self.path.clone(),
+                line: item.line,
+                key: item.key(),
+                message: format!(
+                    "{} changes over the clip (its surface, a lamp, a slide or a brightness \
+                     depends on t); a texture is baked as a still: keep what it reads constant",
+                    item.node
+                ),
+            }),
+        }
     }
 
     /// Bad input when two items would be written as one node: the error names the later

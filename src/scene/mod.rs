@@ -37,6 +37,8 @@ pub struct Scene {
     pub projections: Vec<ProjectionDef>,
     pub illusions: Vec<IllusionDef>,
     pub reflections: Vec<ReflectionDef>,
+    /// The `[[texture]]` tables, in file order.
+    pub textures: Vec<TextureDef>,
 }
 
 /// `[output]`.
@@ -244,6 +246,58 @@ pub struct ReflectionDef {
     pub slide: usize,
     pub resolution: [u32; 2],
     pub reflectance: Scalar,
+    pub line: usize,
+}
+
+/// `base` of a texture: what the projected light falls on.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum TextureBase {
+    /// The surface's own base colour (texture x factor); white for an analytic surface.
+    Keep,
+    White,
+    Black,
+}
+
+/// `blend` of a texture: how the projectors' light is put together.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum TextureBlend {
+    /// `base x (ambient + sum of g x slide colour)`, clamped.
+    Light,
+    /// Each lit projector's `g x slide colour` covers what is below, in the listed order.
+    Over,
+}
+
+/// A mesh surface's own asset as a `[[texture]]` needs it: the file's parts (vertices, UVs,
+/// normals, names, index order) and each part's decoded base colour texture.
+#[derive(Clone, Debug)]
+pub struct TextureAsset {
+    /// The mesh file as it was read.
+    pub asset: crate::surface::asset::MeshAsset,
+    /// Each part's base colour texture, decoded (8-bit sRGB RGBA), when it has one.
+    pub base_images: Vec<Option<::image::RgbaImage>>,
+}
+
+/// A `[[texture]]`.
+#[derive(Clone, Debug)]
+pub struct TextureDef {
+    /// Index into [`Scene::surfaces`].
+    pub surface: usize,
+    /// Indices into [`Scene::projections`], each onto `surface`, in the order they composite.
+    pub projections: Vec<usize>,
+    /// Width and height in texels.
+    pub size: [u32; 2],
+    pub base: TextureBase,
+    pub blend: TextureBlend,
+    /// Light that reaches every texel (`blend = "light"`), >= 0.
+    pub ambient: f64,
+    /// Texels outside the charts filled from the nearest chart texel.
+    pub margin: u32,
+    /// Samples per texel side.
+    pub samples: u32,
+    /// Where the PNG goes; `None`: `<output stem>.<surface>.png` beside the glTF.
+    pub file: Option<PathBuf>,
+    /// A mesh surface's own asset; `None` for an analytic surface.
+    pub asset: Option<std::sync::Arc<TextureAsset>>,
     pub line: usize,
 }
 

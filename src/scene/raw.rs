@@ -38,6 +38,8 @@ pub struct RawScene {
     pub illusion: Vec<Spanned<RawIllusion>>,
     #[serde(default)]
     pub reflection: Vec<Spanned<RawReflection>>,
+    #[serde(default)]
+    pub texture: Vec<Spanned<RawTexture>>,
 }
 
 #[derive(Debug, Default, Deserialize)]
@@ -173,4 +175,21 @@ pub struct RawReflection {
     pub slide: Option<Spanned<String>>,
     pub resolution: Option<NumList>,
     pub reflectance: Option<Num>,
+}
+
+/// `[[texture]]`: the projections onto a surface baked into its own UV texture.
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RawTexture {
+    pub surface: Option<Spanned<String>>,
+    /// `"all"` or a list of `[[projection]]` indices.
+    pub projections: Option<Spanned<toml::Value>>,
+    pub size: Option<NumList>,
+    pub uv: Option<Spanned<String>>,
+    pub base: Option<Spanned<String>>,
+    pub blend: Option<Spanned<String>>,
+    pub ambient: Option<Num>,
+    pub margin: Option<Num>,
+    pub samples: Option<Num>,
+    pub file: Option<Spanned<String>>,
 }

@@ -10,11 +10,13 @@
 //! check function.
 //!
 //! - `values`: numbers, vectors, ranges, names, references and choices, each read from one key;
-//! - `tables`: `[output]`, `[eye]` and every table but `[[surface]]`;
+//! - `tables`: `[output]`, `[eye]` and every table but `[[surface]]` and `[[texture]]`;
+//! - `texture`: `[[texture]]`, with a mesh surface's own asset (UVs, base colour);
 //! - `surface`: `[[surface]]`, its table of kinds and one check function per kind.
 
 mod surface;
 mod tables;
+mod texture;
 mod values;
 
 use std::path::{Path, PathBuf};
@@ -181,8 +183,11 @@ impl Ctx<'_> {
         let reflections = self.rows(&raw.reflection, |r, i| {
             self.reflection(r, i, &surface_names, &slide_names, &slides)
         })?;
+        let textures = self.rows(&raw.texture, |t, i| {
+            self.texture(t, i, &surface_names, &surfaces, &projections)
+        })?;
         if projections.is_empty() && illusions.is_empty() && reflections.is_empty() {
-            return Err(self.err(1, "projection", "the scene bakes nothing; expected at least one [[projection]], [[illusion]] or [[reflection]]"));
+            return Err(self.err(1, "projection", "the scene bakes nothing; expected at least one [[projection]], [[illusion]], [[reflection]] or [[texture]]"));
         }
         Ok(Scene {
             path: self.path.to_path_buf(),
@@ -194,6 +199,7 @@ impl Ctx<'_> {
             projections,
             illusions,
             reflections,
+            textures,
         })
     }
 

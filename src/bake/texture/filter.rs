@@ -1,0 +1,233 @@
+//! Pictures in linear light for the texture bake: sRGB <-> linear conversion, bilinear sampling
+//! and a mip chain sampled trilinearly at a level of detail, so that a texel whose footprint
+//! covers many slide texels sees their mean instead of one of them (no aliasing).
+//!
+//! Conventions: texel `(i, j)` of a `w x h` image has its centre at UV `((i + 1/2) / w,
+//! (j + 1/2) / h)`, row 0 at the top (glTF's origin). Colours are premultiplied linear RGBA
+//! (`[r a, g a, b a, a]`), so filtering never bleeds the colour of transparent texels.
+
+use glam::DVec2;
+use image::RgbaImage;
+
+/// The sRGB transfer function's inverse: an 8-bit-coded sRGB value (0..1) to linear light.
+pub fn srgb_to_linear(c: f64) -> f64 {
+    if c <= 0.04045 {
+        c / 12.92
+    } else {
+        ((c + 0.055) / 1.055).powf(2.4)
+    }
+}
+
+/// Linear light (0..1, clamped) to sRGB (0..1).
+pub fn linear_to_srgb(c: f64) -> f64 {
+    let c = c.clamp(0.0, 1.0);
+    if c <= 0.003_130_8 {
+        12.92 * c
+    } else {
+        1.055 * c.powf(1.0 / 2.4) - 0.055
+    }
+}
+
+/// Linear light to an 8-bit sRGB code, rounded to nearest.
+pub fn linear_to_srgb8(c: f64) -> u8 {
+    (linear_to_srgb(c) * 255.0).round() as u8
+}
+
+/// How sampling outside 0..1 is answered.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Wrap {
+    /// The nearest edge texel (slides: the lit test has already kept UVs inside).
+    Clamp,
+    /// The picture repeats (glTF's default sampler, for a mesh's own base colour texture).
+    Repeat,
+}
+
+/// A picture in premultiplied linear RGBA, `f32` per channel.
+#[derive(Clone, Debug, PartialEq)]
+pub struct LinearImage {
+    pub width: usize,
+    pub height: usize,
+    pub texels: Vec<[f32; 4]>,
+}
+
+impl LinearImage {
+    /// Decodes an 8-bit sRGB RGBA picture (alpha linear, as PNG stores it).
+    pub fn from_srgb8(rgba: &RgbaImage) -> LinearImage {
+        let lut: Vec<f32> = (0..256)
+            .map(|i| srgb_to_linear(f64::from(i) / 255.0) as f32)
+            .collect();
+        let texels = rgba
+            .pixels()
+            .map(|p| {
+                let a = f32::from(p[3]) / 255.0;
+                [
+                    lut[p[0] as usize] * a,
+                    lut[p[1] as usize] * a,
+                    lut[p[2] as usize] * a,
+                    a,
+                ]
+            })
+            .collect();
+        LinearImage {
+            width: rgba.width() as usize,
+            height: rgba.height() as usize,
+            texels,
+        }
+    }
+
+    fn at(&self, x: i64, y: i64, wrap: Wrap) -> [f32; 4] {
+        let (w, h) = (self.width as i64, self.height as i64);
+        let (x, y) = match wrap {
+            Wrap::Clamp => (x.clamp(0, w - 1), y.clamp(0, h - 1)),
+            Wrap::Repeat => (x.rem_euclid(w), y.rem_euclid(h)),
+        };
+        self.texels[(y * w + x) as usize]
+    }
+
+    /// The bilinear interpolation of the four texels around `uv`.
+    pub fn bilinear(&self, uv: DVec2, wrap: Wrap) -> [f64; 4] {
+        let x = uv.x * self.width as f64 - 0.5;
+        let y = uv.y * self.height as f64 - 0.5;
+        let (x0, y0) = (x.floor(), y.floor());
+        let (fx, fy) = (x - x0, y - y0);
+        let (x0, y0) = (x0 as i64, y0 as i64);
+        let t = [
+            self.at(x0, y0, wrap),
+            self.at(x0 + 1, y0, wrap),
+            self.at(x0, y0 + 1, wrap),
+            self.at(x0 + 1, y0 + 1, wrap),
+        ];
+        let w = [
+            (1.0 - fx) * (1.0 - fy),
+            fx * (1.0 - fy),
+            (1.0 - fx) * fy,
+            fx * fy,
+        ];
+        let mut out = [0.0; 4];
+        for (texel, weight) in t.iter().zip(w) {
+            for c in 0..4 {
+                out[c] += f64::from(texel[c]) * weight;
+            }
+        }
+        out
+    }
+
+    /// The next mip level: each texel the mean of the (up to) 2 x 2 texels it covers.
+    fn half(&self) -> LinearImage {
+        let (w, h) = (self.width.div_ceil(2), self.height.div_ceil(2));
+        let mut texels = Vec::with_capacity(w * h);
+        for y in 0..h {
+            for x in 0..w {
+                let xs = [2 * x, (2 * x + 1).min(self.width - 1)];
+                let ys = [2 * y, (2 * y + 1).min(self.height - 1)];
+                let mut sum = [0.0f32; 4];
+                for &yy in &ys {
+                    for &xx in &xs {
+                        let t = self.texels[yy * self.width + xx];
+                        for c in 0..4 {
+                            sum[c] += t[c];
+                        }
+                    }
+                }
+                texels.push(sum.map(|s| s * 0.25));
+            }
+        }
+        LinearImage {
+            width: w,
+            height: h,
+            texels,
+        }
+    }
+}
+
+/// A picture and its mip levels down to 1 x 1: level `k` is about `2^-k` of the size.
+#[derive(Clone, Debug)]
+pub struct MipChain {
+    pub levels: Vec<LinearImage>,
+    pub wrap: Wrap,
+}
+
+impl MipChain {
+    /// The chain of a decoded 8-bit sRGB picture.
+    pub fn new(rgba: &RgbaImage, wrap: Wrap) -> MipChain {
+        let mut levels = vec![LinearImage::from_srgb8(rgba)];
+        while let Some(last) = levels.last().filter(|l| l.width > 1 || l.height > 1) {
+            let next = last.half();
+            levels.push(next);
+        }
+        MipChain { levels, wrap }
+    }
+
+    /// The full-size picture's width and height in texels.
+    pub fn size(&self) -> DVec2 {
+        DVec2::new(self.levels[0].width as f64, self.levels[0].height as f64)
+    }
+
+    /// Trilinear sample at `uv`: `footprint` is how many level-0 texels one sample spans
+    /// (below 1: plain bilinear on level 0).
+    pub fn sample(&self, uv: DVec2, footprint: f64) -> [f64; 4] {
+        let lod = if footprint > 1.0 {
+            footprint.log2()
+        } else {
+            0.0
+        };
+        let top = (self.levels.len() - 1) as f64;
+        let lod = lod.min(top);
+        let k = lod.floor();
+        let f = lod - k;
+        let a = self.levels[k as usize].bilinear(uv, self.wrap);
+        if f == 0.0 {
+            return a;
+        }
+        let b = self.levels[(k as usize + 1).min(self.levels.len() - 1)].bilinear(uv, self.wrap);
+        [0, 1, 2, 3].map(|c| a[c] * (1.0 - f) + b[c] * f)
+    }
+
+    /// Bilinear on level 0, whatever the footprint (a reference without filtering).
+    pub fn sample_unfiltered(&self, uv: DVec2) -> [f64; 4] {
+        self.levels[0].bilinear(uv, self.wrap)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use image::Rgba;
+
+    #[test]
+    fn srgb_round_trips_every_8_bit_code() {
+        for i in 0..=255u8 {
+            let lin = srgb_to_linear(f64::from(i) / 255.0);
+            assert_eq!(linear_to_srgb8(lin), i);
+        }
+    }
+
+    #[test]
+    fn bilinear_hits_texel_centres_and_mips_keep_the_mean() {
+        let img = RgbaImage::from_fn(6, 3, |x, y| Rgba([(x * 40) as u8, (y * 100) as u8, 7, 255]));
+        let chain = MipChain::new(&img, Wrap::Clamp);
+        let lin = &chain.levels[0];
+        let c = lin.bilinear(DVec2::new(2.5 / 6.0, 1.5 / 3.0), Wrap::Clamp);
+        assert!((c[0] - srgb_to_linear(80.0 / 255.0)).abs() < 1e-6);
+        assert!((c[1] - srgb_to_linear(100.0 / 255.0)).abs() < 1e-6);
+        // halfway between two texel centres: their mean
+        let m = lin.bilinear(DVec2::new(3.0 / 6.0, 1.5 / 3.0), Wrap::Clamp);
+        let want = 0.5 * (srgb_to_linear(80.0 / 255.0) + srgb_to_linear(120.0 / 255.0));
+        assert!((m[0] - want).abs() < 1e-6);
+        // levels 6x3 -> 3x2 -> 2x1 -> 1x1
+        let sizes: Vec<(usize, usize)> = chain.levels.iter().map(|l| (l.width, l.height)).collect();
+        assert_eq!(sizes, [(6, 3), (3, 2), (2, 1), (1, 1)]);
+        // an even-sized picture's top level is its exact mean
+        let img = RgbaImage::from_fn(4, 4, |x, y| Rgba([((x + 4 * y) * 16) as u8, 0, 0, 255]));
+        let chain = MipChain::new(&img, Wrap::Clamp);
+        let mean: f64 = chain.levels[0]
+            .texels
+            .iter()
+            .map(|t| f64::from(t[0]))
+            .sum::<f64>()
+            / 16.0;
+        let top = chain.levels.last().unwrap().texels[0][0];
+        assert!((f64::from(top) - mean).abs() < 1e-6);
+        assert_eq!(chain.sample(DVec2::splat(0.5), 1e9)[0], f64::from(top));
+    }
+}

@@ -1,0 +1,127 @@
+//! One projector's light at one sample: the projection bake's rules, applied to a point.
+//!
+//! The exact slide UV is [`ProjectionInput::exact_uv`] (central projection from `L`, only for
+//! points beyond the slide plane); the point is lit when that UV lies inside the slide and, with
+//! `shadows`, when the ray from `L` meets the surface nowhere between the slide plane and the
+//! point (the surface method's shadow ray, with its [`SAME_POINT_RELATIVE`] margin, skipped where
+//! the lamp is proven to meet the surface at most once). The shading `g` is [`shade`]. The
+//! slide's colour is taken from its mip chain at the sample's footprint: the Jacobian of
+//! sample -> slide texels, from the surface's Jacobian ([`SampleHit::dpdx`], `dpdy`) and the
+//! derivative of the central projection.
+
+use glam::{DVec2, DVec3};
+
+use super::filter::MipChain;
+use super::layout::SampleHit;
+use crate::bake::projection::{ProjectionInput, SAME_POINT_RELATIVE};
+use crate::bake::shade;
+use crate::geom::Ray;
+use crate::surface::{PosedSingleHit, SurfaceParam, SurfacePoint};
+
+/// A projector as the texture bake uses it.
+pub struct TexProjector<'a> {
+    /// The projection's input (lamp, slide frame, surface, shadows, brightness).
+    pub input: ProjectionInput<'a>,
+    /// The slide's picture in linear light.
+    pub image: &'a MipChain,
+    /// Proven: every ray from the lamp through the slide meets the surface at most once.
+    single_hit: Option<PosedSingleHit>,
+    /// Shadow rays are cast from `L` with this margin before the point (a length).
+    same_point: f64,
+}
+
+/// The light one projector puts on one sample.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Light {
+    /// Shading `g`.
+    pub g: f64,
+    /// The slide's premultiplied linear RGBA there, filtered over the footprint.
+    pub colour: [f64; 4],
+    /// Slide texels along one sample step (the larger of the two grid directions).
+    pub footprint: f64,
+}
+
+impl<'a> TexProjector<'a> {
+    /// The projector of `input`, showing `image`.
+    pub fn new(input: ProjectionInput<'a>, image: &'a MipChain) -> TexProjector<'a> {
+        let single_hit = if input.shadows {
+            input
+                .surface
+                .single_hit_from(input.light, &input.frame.corners())
+        } else {
+            None
+        };
+        let same_point = SAME_POINT_RELATIVE * input.surface.scale();
+        TexProjector {
+            input,
+            image,
+            single_hit,
+            same_point,
+        }
+    }
+
+    /// Whether the lamp sees `p` past the surface (the shadow test alone); counts the ray.
+    fn unshadowed(&self, p: DVec3, rays: &mut u64) -> bool {
+        let input = &self.input;
+        if !input.shadows || self.single_hit.is_some() {
+            return true;
+        }
+        let Some((_, s_slide)) = input.frame.project(input.light, p) else {
+            return false;
+        };
+        *rays += 1;
+        let len = (p - input.light).length();
+        let margin = self.same_point / len.max(f64::MIN_POSITIVE);
+        let ray = Ray::through(input.light, p);
+        input
+            .surface
+            .cast_ray(&ray, (s_slide, 1.0 - margin.max(1e-12)), input.intersect)
+            .is_none()
+    }
+
+    /// The slide texels one step `e` (world) at `p` moves the slide point by.
+    fn slide_step(&self, p: DVec3, e: DVec3) -> DVec2 {
+        let f = &self.input.frame;
+        let d = p - self.input.light;
+        let den = d.dot(f.forward);
+        let s = f.plane_distance(self.input.light) / den;
+        let dq = (e - d * (f.forward.dot(e) / den)) * s;
+        DVec2::new(dq.dot(f.right) / f.width, -dq.dot(f.up) / f.height) * self.image.size()
+    }
+
+    /// The light at `hit`, or `None` where it is not lit; `filter` false samples the picture
+    /// without its mip chain (a reference). Shadow rays cast are added to `rays`.
+    pub fn light(&self, hit: &SampleHit, filter: bool, rays: &mut u64) -> Option<Light> {
+        let uv = self.input.exact_uv(hit.point)?;
+        if !(0.0..=1.0).contains(&uv.x) || !(0.0..=1.0).contains(&uv.y) {
+            return None;
+        }
+        if !self.unshadowed(hit.point, rays) {
+            return None;
+        }
+        let at = SurfacePoint {
+            point: hit.point,
+            normal: hit.normal,
+            param: SurfaceParam::Flat,
+        };
+        let g = shade(self.input.brightness, self.input.light, &at);
+        let footprint = self
+            .slide_step(hit.point, hit.dpdx)
+            .length()
+            .max(self.slide_step(hit.point, hit.dpdy).length());
+        let colour = if filter {
+            self.image.sample(uv, footprint)
+        } else {
+            self.image.sample_unfiltered(uv)
+        };
+        Some(Light {
+            g,
+            colour,
+            footprint: if footprint.is_finite() {
+                footprint
+            } else {
+                0.0
+            },
+        })
+    }
+}
