@@ -230,7 +230,7 @@ fn a_plane_screen_s_lit_texels_equal_the_exact_value_and_the_lit_area_the_exact_
     for ty in 0..size {
         for tx in 0..size {
             let mut sum = [0.0; 3];
-            let mut lit = 0;
+            let (mut lit, mut on_chart) = (0u32, 0u32);
             for j in 0..n {
                 for i in 0..n {
                     let uv = DVec2::new(
@@ -238,6 +238,8 @@ fn a_plane_screen_s_lit_texels_equal_the_exact_value_and_the_lit_area_the_exact_
                         (f64::from(ty * n + j) + 0.5) / f64::from(size * n),
                     );
                     let p = plane_point(uv);
+                    // the chart is the mesh's rectangle, x in [-7, 7], y in [-5, 8]
+                    on_chart += u32::from(p.x.abs() < 7.0 && p.y > -5.0 && p.y < 8.0);
                     let light = match slide_uv(L, M, p) {
                         Some(s) if (0.0..=1.0).contains(&s.x) && (0.0..=1.0).contains(&s.y) => {
                             lit += 1;
@@ -251,7 +253,7 @@ fn a_plane_screen_s_lit_texels_equal_the_exact_value_and_the_lit_area_the_exact_
                     }
                 }
             }
-            lit_samples += lit;
+            lit_samples += u64::from(lit);
             let px = baked.rgba.get_pixel(tx, ty);
             let k = (ty * size + tx) as usize;
             assert_eq!(
@@ -259,7 +261,12 @@ fn a_plane_screen_s_lit_texels_equal_the_exact_value_and_the_lit_area_the_exact_
                 lit as u32,
                 "texel ({tx}, {ty}) lit samples"
             );
-            if lit == n * n || lit == 0 {
+            assert_eq!(
+                u32::from(baked.covered[k]),
+                on_chart,
+                "texel ({tx}, {ty}) on the chart"
+            );
+            if on_chart == n * n && (lit == n * n || lit == 0) {
                 let want = sum.map(|s| linear_to_srgb8(s / f64::from(n * n)));
                 for c in 0..3 {
                     assert!(
