@@ -169,6 +169,7 @@ fn grid_mesh(
     MeshAsset {
         path: "code.obj".into(),
         parts: vec![part],
+        ..MeshAsset::default()
     }
 }
 
@@ -201,7 +202,12 @@ const PLANE_SURFACE: &str =
 
 /// The plane screen's bake and its independent per-sample values: lit, and colour if lit.
 fn plane_case(dir: &Path, size: u32, samples: u32, ambient: f64) -> (Scene, BakedTexture) {
-    noise(24, 18, 5).save(dir.join("slide.png")).unwrap();
+    // a dim picture: no sample saturates, so the mean of the samples is not clamped
+    let mut slide = noise(24, 18, 5);
+    slide
+        .pixels_mut()
+        .for_each(|p| p.0 = [p[0] / 2, p[1] / 2, p[2] / 2, 255]);
+    slide.save(dir.join("slide.png")).unwrap();
     let tables = format!(
         "[[projection]]\nprojector = \"lamp\"\nsurface = \"screen\"\nshadows = false\n\
          [[texture]]\nsurface = \"screen\"\nsize = [{size}, {size}]\nsamples = {samples}\n\
@@ -223,14 +229,24 @@ fn plane_case(dir: &Path, size: u32, samples: u32, ambient: f64) -> (Scene, Bake
 #[test]
 fn a_plane_screen_s_lit_texels_equal_the_exact_value_and_the_lit_area_the_exact_area() {
     let dir = common::Dir::new();
-    let (size, n, ambient) = (96u32, 4u32, 0.2);
+    let (size, n, ambient) = (192u32, 4u32, 0.2);
     let (_, baked) = plane_case(dir.path(), size, n, ambient);
+    let slide_cell = |s: DVec2| {
+        (
+            (s.x * 24.0 - 0.5).floor() as i64,
+            (s.y * 18.0 - 0.5).floor() as i64,
+        )
+    };
     let slide = image::open(dir.join("slide.png")).unwrap().into_rgba8();
     let (mut full, mut dark, mut lit_samples) = (0, 0, 0u64);
+    // texels whose lit or chart samples the bake counts otherwise: only where a corner of the
+    // slide or of the chart pokes into a texel between the centres of it and its neighbours
+    let (mut lit_differs, mut chart_differs) = (0, 0);
     for ty in 0..size {
         for tx in 0..size {
             let mut sum = [0.0; 3];
             let (mut lit, mut on_chart) = (0u32, 0u32);
+            let mut cells = std::collections::HashSet::new();
             for j in 0..n {
                 for i in 0..n {
                     let uv = DVec2::new(
@@ -243,6 +259,7 @@ fn a_plane_screen_s_lit_texels_equal_the_exact_value_and_the_lit_area_the_exact_
                     let light = match slide_uv(L, M, p) {
                         Some(s) if (0.0..=1.0).contains(&s.x) && (0.0..=1.0).contains(&s.y) => {
                             lit += 1;
+                            cells.insert(slide_cell(s));
                             let g = shade(0.6, L, p, DVec3::Z);
                             bilinear(&slide, s).map(|c| g * c)
                         }
@@ -312,8 +329,7 @@ fn a_plane_screen_s_lit_texels_equal_the_exact_value_and_the_lit_area_the_exact_
         .sum();
     let samples = f64::from(size * n);
     let baked_area = lit_samples as f64 / (samples * samples);
-    // every sample counted is lit exactly (checked above); the count differs from the area by
-    // the boundary's samples at most
+    // the lit samples counted differ from the area by the boundary's samples at most
     assert!(
         (baked_area - exact).abs() <= perimeter / samples,
         "lit area {baked_area} against the exact {exact} (perimeter {perimeter})"
@@ -348,6 +364,7 @@ fn compare_lit(
     for ty in 0..size {
         'texel: for tx in 0..size {
             let mut sum = [0.0; 3];
+            let mut cells = std::collections::HashSet::new();
             for j in 0..n {
                 for i in 0..n {
                     let uv = DVec2::new(
@@ -360,12 +377,19 @@ fn compare_lit(
                     else {
                         continue 'texel;
                     };
+                    cells.insert((
+                        (s.x * f64::from(slide.width()) - 0.5).floor() as i64,
+                        (s.y * f64::from(slide.height()) - 0.5).floor() as i64,
+                    ));
                     let g = shade(0.6, L, p, normal);
                     let c = bilinear(slide, s);
                     for k in 0..3 {
                         sum[k] += (ambient + g * c[k]).clamp(0.0, 1.0);
                     }
                 }
+            }
+            if cells.len() > 1 {
+                continue;
             }
             let want = sum.map(|s| linear_to_srgb8(s / f64::from(n * n)));
             let px = baked.rgba.get_pixel(tx, ty);
@@ -383,7 +407,7 @@ fn a_graph_and_a_curved_mesh_screen_match_the_exact_values() {
     let dir = common::Dir::new();
     noise(24, 18, 9).save(dir.join("slide.png")).unwrap();
     let slide = image::open(dir.join("slide.png")).unwrap().into_rgba8();
-    let (size, n, ambient) = (96u32, 4u32, 0.1);
+    let (size, n, ambient) = (192u32, 4u32, 0.1);
     let tables = format!(
         "[[projection]]\nprojector = \"lamp\"\nsurface = \"screen\"\nshadows = false\n\
          [[texture]]\nsurface = \"screen\"\nsize = [{size}, {size}]\nsamples = {n}\n\
@@ -523,7 +547,8 @@ fn two_projectors_add_with_light_and_stack_in_order_with_over() {
     let full = 4u16;
     let mut overlap = 0;
     for (k, (pa, pb)) in a.rgba.pixels().zip(b.rgba.pixels()).enumerate() {
-        if a.lit[k] != full || b.lit[k] != full {
+        let sampled = [&both, &a, &b].map(|t| t.supersampled[k]);
+        if a.lit[k] != full || b.lit[k] != full || sampled.iter().any(|&s| s != sampled[0]) {
             continue;
         }
         overlap += 1;
@@ -549,6 +574,11 @@ fn two_projectors_add_with_light_and_stack_in_order_with_over() {
     let (mut on_b, mut only_a, mut on_a) = (0, 0, 0);
     for k in 0..both.lit.len() {
         let px = |t: &BakedTexture| t.rgba.as_raw()[4 * k..4 * k + 4].to_vec();
+        // a texel sampled alike in both bakes (every sample, or the centre in both)
+        let alike = |t: &BakedTexture, u: &BakedTexture| t.supersampled[k] == u.supersampled[k];
+        if !alike(&both, &b) || !alike(&both, &a) || !alike(&reversed, &a) {
+            continue;
+        }
         if b.lit[k] == full {
             assert_eq!(px(&both), px(&b), "texel {k}: b is on top");
             on_b += 1;

@@ -140,10 +140,6 @@ pub fn texture_input<'a>(
     };
     let layout = match &def.asset {
         Some(a) => {
-            let scale = DVec2::new(
-                f64::from(grid.width * grid.samples),
-                f64::from(grid.height * grid.samples),
-            );
             let posed = posed_parts(def, &pose.surfaces[def.surface]);
             let mut triangles = Vec::new();
             for (k, (part, (p, n))) in a.asset.parts.iter().zip(&posed).enumerate() {
@@ -154,14 +150,14 @@ pub fn texture_input<'a>(
                         continue;
                     }
                     triangles.push(UvTriangle {
-                        s: corners.map(|x| uvs[x] * scale),
+                        uv: corners.map(|x| uvs[x]),
                         p: corners.map(|x| p[x]),
                         n: corners.map(|x| n[x]),
                         part: k as u32,
                     });
                 }
             }
-            Layout::Mesh(MeshLayout::new(triangles, grid))
+            Layout::Mesh(MeshLayout::new(triangles, grid.height))
         }
         None => Layout::Param(param_layout(scene, pose, def)),
     };

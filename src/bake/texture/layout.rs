@@ -61,11 +61,11 @@ pub struct SampleHit {
     pub uv: DVec2,
 }
 
-/// One triangle of a mesh's UV layout, in sample units, with its posed vertices.
+/// One triangle of a mesh's UV layout with its posed vertices.
 #[derive(Clone, Debug)]
 pub struct UvTriangle {
-    /// UVs in sample units.
-    pub s: [DVec2; 3],
+    /// Texture UVs (glTF convention); scaled to sample units by each [`MeshLayout::band`].
+    pub uv: [DVec2; 3],
     /// Posed world vertices.
     pub p: [DVec3; 3],
     /// Posed unit vertex normals.
@@ -135,21 +135,21 @@ fn owns_tie(a: DVec2, b: DVec2, sign: f64) -> bool {
 }
 
 impl MeshLayout {
-    /// The layout of `triangles` on `grid`.
-    pub fn new(triangles: Vec<UvTriangle>, grid: Grid) -> MeshLayout {
-        let n = f64::from(grid.samples);
-        let mut bins = vec![Vec::new(); grid.height as usize];
+    /// The layout of `triangles` on a texture `height` texels high (any samples per texel).
+    pub fn new(triangles: Vec<UvTriangle>, height: u32) -> MeshLayout {
+        let h = f64::from(height);
+        let mut bins = vec![Vec::new(); height as usize];
         for (k, t) in triangles.iter().enumerate() {
             let (lo, hi) =
-                t.s.iter()
+                t.uv.iter()
                     .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), s| {
-                        (lo.min(s.y), hi.max(s.y))
+                        (lo.min(s.y * h), hi.max(s.y * h))
                     });
-            if !(lo.is_finite() && hi.is_finite()) || hi < 0.0 || lo / n >= f64::from(grid.height) {
+            if !(lo.is_finite() && hi.is_finite()) || hi < 0.0 || lo >= h {
                 continue;
             }
-            let first = (lo / n).floor().max(0.0) as usize;
-            let last = ((hi / n).floor() as usize).min(grid.height as usize - 1);
+            let first = lo.floor().max(0.0) as usize;
+            let last = (hi.floor() as usize).min(height as usize - 1);
             for bin in &mut bins[first..=last] {
                 bin.push(k as u32);
             }
@@ -158,15 +158,17 @@ impl MeshLayout {
     }
 
     /// The hits of texel row `row`'s samples (`n` sample rows of `w n`), `None` outside every
-    /// chart.
-    pub fn band(&self, row: u32, grid: Grid, out: &mut [Option<SampleHit>]) {
+    /// chart, for the texels of the row that `need` (all when it is empty).
+    pub fn band(&self, row: u32, grid: Grid, need: &[bool], out: &mut [Option<SampleHit>]) {
         out.fill(None);
         let n = grid.samples as usize;
         let width = grid.row_samples();
         let (y0, y1) = (row as usize * n, row as usize * n + n - 1);
+        let scale = DVec2::new(width as f64, f64::from(grid.height * grid.samples));
         for &k in &self.bins[row as usize] {
             let t = &self.triangles[k as usize];
-            let [a, b, c] = t.s;
+            let s = t.uv.map(|u| u * scale);
+            let [a, b, c] = s;
             let area = edge(a, b, c);
             if area == 0.0 || !area.is_finite() {
                 continue;
@@ -186,9 +188,12 @@ impl MeshLayout {
             if sy1 < sy0 as f64 || sx1 < sx0 as f64 {
                 continue;
             }
-            let (dpdx, dpdy) = t.jacobian();
+            let (dpdx, dpdy) = t.jacobian(s);
             for sy in sy0..=sy1 as usize {
                 for sx in sx0..=sx1 as usize {
+                    if !need.is_empty() && !need[sx / n] {
+                        continue;
+                    }
                     let slot = &mut out[(sy - y0) * width + sx];
                     if slot.is_some() {
                         continue;
@@ -209,10 +214,11 @@ impl MeshLayout {
 }
 
 impl UvTriangle {
-    /// World displacement per sample step along `x` and `y` on this triangle.
-    fn jacobian(&self) -> (DVec3, DVec3) {
-        let e1 = self.s[1] - self.s[0];
-        let e2 = self.s[2] - self.s[0];
+    /// World displacement per sample step along `x` and `y` on this triangle, its UVs in
+    /// sample units `s`.
+    fn jacobian(&self, s: [DVec2; 3]) -> (DVec3, DVec3) {
+        let e1 = s[1] - s[0];
+        let e2 = s[2] - s[0];
         let d = e1.x * e2.y - e1.y * e2.x;
         let (p1, p2) = (self.p[1] - self.p[0], self.p[2] - self.p[0]);
         let dpdx = p1 * (e2.y / d) + p2 * (-e1.y / d);
@@ -243,14 +249,19 @@ impl UvTriangle {
 
 impl ParamLayout<'_> {
     /// The hits of texel row `row`'s samples: every sample is on the surface where the patch
-    /// evaluates (`None` where it does not, e.g. a non-finite height).
-    pub fn band(&self, row: u32, grid: Grid, out: &mut [Option<SampleHit>]) {
+    /// evaluates (`None` where it does not, e.g. a non-finite height), for the texels of the row
+    /// that `need` (all when it is empty).
+    pub fn band(&self, row: u32, grid: Grid, need: &[bool], out: &mut [Option<SampleHit>]) {
         let n = grid.samples as usize;
         let width = grid.row_samples();
         let du = (self.u[1] - self.u[0]) / width as f64;
         let dv = -(self.v[1] - self.v[0]) / (grid.height as usize * n) as f64;
         for (k, slot) in out.iter_mut().enumerate() {
             let (sx, sy) = (k % width, row as usize * n + k / width);
+            if !need.is_empty() && !need[sx / n] {
+                *slot = None;
+                continue;
+            }
             let uv = grid.uv(sx, sy);
             *slot = self
                 .surface
@@ -268,11 +279,12 @@ impl ParamLayout<'_> {
 }
 
 impl Layout<'_> {
-    /// The hits of texel row `row`'s samples into `out` (`n` sample rows of `w n`).
-    pub fn band(&self, row: u32, grid: Grid, out: &mut [Option<SampleHit>]) {
+    /// The hits of texel row `row`'s samples into `out` (`n` sample rows of `w n`), for the
+    /// texels that `need` (all when it is empty; the others are left `None`).
+    pub fn band(&self, row: u32, grid: Grid, need: &[bool], out: &mut [Option<SampleHit>]) {
         match self {
-            Layout::Mesh(m) => m.band(row, grid, out),
-            Layout::Param(p) => p.band(row, grid, out),
+            Layout::Mesh(m) => m.band(row, grid, need, out),
+            Layout::Param(p) => p.band(row, grid, need, out),
         }
     }
 }
@@ -310,15 +322,15 @@ mod tests {
             let mut counts = vec![0u32; 256];
             for i in 0..4 {
                 let tri = UvTriangle {
-                    s: [ring[i], ring[(i + 1) % 4], c],
+                    uv: [ring[i], ring[(i + 1) % 4], c].map(|s| s / 16.0),
                     p: [DVec3::ZERO, DVec3::X, DVec3::Y],
                     n: [DVec3::Z; 3],
                     part: 0,
                 };
-                let layout = MeshLayout::new(vec![tri], grid);
+                let layout = MeshLayout::new(vec![tri], grid.height);
                 for row in 0..8 {
                     let mut out = vec![None; 2 * 16];
-                    layout.band(row, grid, &mut out);
+                    layout.band(row, grid, &[], &mut out);
                     for (k, h) in out.iter().enumerate() {
                         if h.is_some() {
                             counts[row as usize * 32 + k] += 1;

@@ -1,7 +1,12 @@
 //! The texture bake (`[[texture]]`): the projections that land on a surface, baked into the
 //! surface's own UV texture.
 //!
-//! For every texel, `n x n` samples ([`layout::Grid`]): the exact surface point each stands for
+//! Each texel is first evaluated at its centre, as one sample whose footprint is the whole
+//! texel. A texel whose eight neighbours agree with it (all on the same chart and part, lit by
+//! the same projectors at their centres) keeps that value: the picture is filtered over its
+//! footprint by the mip chain, and nothing changes across it. Every other texel (a chart border,
+//! a slide edge, a shadow border within a texel of it) takes `n x n` samples
+//! ([`layout::Grid`]): the exact surface point each stands for
 //! ([`layout`]: a mesh's UV triangles rasterised exactly, or an analytic surface's
 //! parameterization), each projector's light there by the projection bake's rules
 //! ([`sample`]: exact slide UV, inside the slide, shadow ray, shading `g`, the slide filtered
@@ -63,6 +68,9 @@ pub struct TextureStats {
     pub margin_texels: u64,
     /// Shadow rays cast.
     pub shadow_rays: u64,
+    /// Texels that took every sample (near a chart border, a slide edge or a shadow border);
+    /// the others took their centre, filtered over the texel.
+    pub supersampled_texels: u64,
     /// Wall time of the bake.
     pub time: Duration,
     /// The largest number of slide texels along one baked texel, over the lit samples.
@@ -80,7 +88,23 @@ pub struct BakedTexture {
     pub covered: Vec<u16>,
     /// Per texel: its samples lit by at least one projector.
     pub lit: Vec<u16>,
+    /// Per texel: whether it took every sample (else its centre, filtered over the texel).
+    pub supersampled: Vec<bool>,
     pub stats: TextureStats,
+}
+
+/// What the texel-centre pass found at one texel.
+#[derive(Clone, Copy, Debug, Default)]
+struct Centre {
+    /// The centre lies on a chart.
+    on: bool,
+    part: u32,
+    /// Bit `k`: projector `k` lights the centre.
+    lit: u64,
+    /// The centre's colour (linear RGB), filtered over the whole texel's footprint.
+    colour: [f32; 3],
+    /// Slide texels along the texel (lit centres).
+    footprint: f32,
 }
 
 /// One texel row's result.
@@ -89,8 +113,70 @@ struct Row {
     colour: Vec<[f64; 3]>,
     covered: Vec<u16>,
     lit: Vec<u16>,
+    /// Which texels took every sample.
+    need: Vec<bool>,
+    supersampled: usize,
     rays: u64,
     footprint: f64,
+}
+
+/// The texel-centre pass over row `row`: each texel's centre as one sample of a texture with
+/// one sample per texel (so its footprint is the texel's).
+fn centre_row(
+    input: &TextureInput,
+    row: u32,
+    hits: &mut [Option<SampleHit>],
+    rays: &mut u64,
+) -> Vec<Centre> {
+    let grid = Grid {
+        samples: 1,
+        ..input.grid
+    };
+    input.layout.band(row, grid, &[], hits);
+    let step = DVec2::new(1.0 / f64::from(grid.width), 1.0 / f64::from(grid.height));
+    let mut lights = Vec::with_capacity(input.projectors.len());
+    hits.iter()
+        .map(|hit| {
+            let Some(hit) = hit else {
+                return Centre::default();
+            };
+            lights.clear();
+            for p in &input.projectors {
+                lights.push(p.light(hit, input.filter, rays));
+            }
+            let lit = lights
+                .iter()
+                .enumerate()
+                .fold(0u64, |m, (k, l)| m | (u64::from(l.is_some()) << (k % 64)));
+            let base = input.base.at(hit.part, hit.uv, step);
+            Centre {
+                on: true,
+                part: hit.part,
+                lit,
+                colour: composite(input.blend, input.ambient, base, &lights).map(|c| c as f32),
+                footprint: lights
+                    .iter()
+                    .flatten()
+                    .fold(0.0f64, |f, l| f.max(l.footprint)) as f32,
+            }
+        })
+        .collect()
+}
+
+/// Whether texel `(x, y)` must be supersampled: it and its eight neighbours (inside the
+/// texture) do not all agree on the chart, the part and which projectors light their centres.
+fn needs_samples(centres: &[Centre], w: usize, h: usize, x: usize, y: usize) -> bool {
+    let c = centres[y * w + x];
+    for ny in y.saturating_sub(1)..=(y + 1).min(h - 1) {
+        for nx in x.saturating_sub(1)..=(x + 1).min(w - 1) {
+            let o = centres[ny * w + nx];
+            if o.on != c.on || (c.on && (o.part != c.part || o.lit != c.lit)) {
+                return true;
+            }
+        }
+    }
+    // at the texture's edge a chart may run on beyond it
+    c.on && (x == 0 || y == 0 || x + 1 == w || y + 1 == h)
 }
 
 /// Bakes the texture.
@@ -100,30 +186,61 @@ pub fn bake_texture(input: &TextureInput) -> BakedTexture {
     let (w, h) = (grid.width as usize, grid.height as usize);
     let band_len = grid.row_samples() * grid.samples as usize;
     let done = AtomicUsize::new(0);
+    // pass 1: every texel's centre (not needed when every texel is supersampled)
+    let adaptive = input.filter && grid.samples > 1;
+    let centre_rows: Vec<(Vec<Centre>, u64)> = (0..if adaptive { grid.height } else { 0 })
+        .into_par_iter()
+        .map_init(
+            || vec![None; w],
+            |hits, row| {
+                let mut rays = 0;
+                let c = centre_row(input, row, hits, &mut rays);
+                (c, rays)
+            },
+        )
+        .collect();
+    let mut stats = TextureStats {
+        texels: (w * h) as u64,
+        ..TextureStats::default()
+    };
+    let mut centres = Vec::with_capacity(w * h);
+    for (c, rays) in centre_rows {
+        centres.extend(c);
+        stats.shadow_rays += rays;
+    }
+    if !adaptive {
+        centres = vec![Centre::default(); w * h];
+    }
+    // pass 2: texels where something changes near them get every sample; the others (inside
+    // one chart, lit alike) keep their centre, filtered over the texel. Without filtering (a
+    // reference) every texel is supersampled.
     let rows: Vec<Row> = (0..grid.height)
         .into_par_iter()
         .map_init(
             || vec![None; band_len],
             |hits, row| {
-                input.layout.band(row, grid, hits);
-                let r = bake_row(input, hits);
+                let y = row as usize;
+                let need: Vec<bool> = (0..w)
+                    .map(|x| !adaptive || needs_samples(&centres, w, h, x, y))
+                    .collect();
+                let r = bake_row(input, row, &need, &centres[y * w..(y + 1) * w], hits);
                 let d = done.fetch_add(1, Ordering::Relaxed) + 1;
                 input.progress.rows(d, h);
                 r
             },
         )
         .collect();
+    drop(centres);
     let mut colour = Vec::with_capacity(w * h);
     let mut covered = Vec::with_capacity(w * h);
     let mut lit = Vec::with_capacity(w * h);
-    let mut stats = TextureStats {
-        texels: (w * h) as u64,
-        ..TextureStats::default()
-    };
+    let mut supersampled = Vec::with_capacity(w * h);
     for r in rows {
         colour.extend(r.colour);
+        supersampled.extend(r.need);
         covered.extend(r.covered);
         lit.extend(r.lit);
+        stats.supersampled_texels += r.supersampled as u64;
         stats.shadow_rays += r.rays;
         stats.slide_texels_per_texel = stats.slide_texels_per_texel.max(r.footprint);
     }
@@ -152,23 +269,49 @@ pub fn bake_texture(input: &TextureInput) -> BakedTexture {
         rgba,
         covered,
         lit,
+        supersampled,
         stats,
     }
 }
 
-/// One texel row from its samples' hits (`n` sample rows of `w n`).
-fn bake_row(input: &TextureInput, hits: &[Option<SampleHit>]) -> Row {
+/// One texel row: the texels that `need` it from their samples' hits (`n` sample rows of `w n`),
+/// the others from their `centres`.
+fn bake_row(
+    input: &TextureInput,
+    row: u32,
+    need: &[bool],
+    centres: &[Centre],
+    hits: &mut [Option<SampleHit>],
+) -> Row {
     let grid = input.grid;
     let n = grid.samples as usize;
     let width = grid.row_samples();
     let w = grid.width as usize;
-    let mut row = Row {
+    let full = (n * n) as u16;
+    let mut row_out = Row {
         colour: vec![[0.0; 3]; w],
         covered: vec![0; w],
         lit: vec![0; w],
+        need: need.to_vec(),
+        supersampled: need.iter().filter(|&&x| x).count(),
         rays: 0,
         footprint: 0.0,
     };
+    for (x, c) in centres.iter().enumerate() {
+        if need[x] || !c.on {
+            continue;
+        }
+        row_out.colour[x] = c.colour.map(f64::from);
+        row_out.covered[x] = full;
+        if c.lit != 0 {
+            row_out.lit[x] = full;
+            row_out.footprint = row_out.footprint.max(f64::from(c.footprint));
+        }
+    }
+    if row_out.supersampled == 0 {
+        return row_out;
+    }
+    input.layout.band(row, grid, need, hits);
     let step = DVec2::new(1.0 / width as f64, 1.0 / (grid.height as usize * n) as f64);
     let mut lights = Vec::with_capacity(input.projectors.len());
     for (k, hit) in hits.iter().enumerate() {
@@ -176,26 +319,27 @@ fn bake_row(input: &TextureInput, hits: &[Option<SampleHit>]) -> Row {
         let texel = (k % width) / n;
         lights.clear();
         for p in &input.projectors {
-            lights.push(p.light(hit, input.filter, &mut row.rays));
+            lights.push(p.light(hit, input.filter, &mut row_out.rays));
         }
         let base = input.base.at(hit.part, hit.uv, step);
         let c = composite(input.blend, input.ambient, base, &lights);
-        let sum = &mut row.colour[texel];
+        let sum = &mut row_out.colour[texel];
         for (s, ck) in sum.iter_mut().zip(c) {
             *s += ck;
         }
-        row.covered[texel] += 1;
+        row_out.covered[texel] += 1;
         if lights.iter().any(Option::is_some) {
-            row.lit[texel] += 1;
+            row_out.lit[texel] += 1;
             for l in lights.iter().flatten() {
-                row.footprint = row.footprint.max(l.footprint * n as f64);
+                row_out.footprint = row_out.footprint.max(l.footprint * n as f64);
             }
         }
     }
-    for (c, &k) in row.colour.iter_mut().zip(&row.covered) {
-        if k > 0 {
-            *c = c.map(|x| x / f64::from(k));
+    for (x, c) in row_out.colour.iter_mut().enumerate() {
+        let k = row_out.covered[x];
+        if need[x] && k > 0 {
+            *c = c.map(|v| v / f64::from(k));
         }
     }
-    row
+    row_out
 }

@@ -12,11 +12,14 @@ use crate::surface::asset::{ImageSource, MeshAsset};
 /// A texture wider or taller than this is refused (the same bound as slide images).
 pub const MAX_TEXTURE_SIDE: u32 = 16384;
 /// A texture of more texels than this is refused: the bake keeps about
-/// [`TEXTURE_BYTES_PER_TEXEL`] bytes per texel (linear colour, coverage, the margin's nearest
-/// chart texel, the 8-bit result), so this is about 2 GiB of working memory (8192 x 8192).
-pub const MAX_TEXTURE_TEXELS: u64 = 8192 * 8192;
+/// [`TEXTURE_BYTES_PER_TEXEL`] bytes per texel (the centre pass, linear colour, coverage, the
+/// margin's nearest chart texel, the 8-bit result), so this is about 2.5 GiB of working memory
+/// (8192 x 4096, or 5792 x 5792).
+pub const MAX_TEXTURE_TEXELS: u64 = 8192 * 4096;
 /// Working memory of the texture bake per texel, bytes (see [`MAX_TEXTURE_TEXELS`]).
-pub const TEXTURE_BYTES_PER_TEXEL: u64 = 32;
+pub const TEXTURE_BYTES_PER_TEXEL: u64 = 80;
+/// Projections one texture bakes at most (which of them light a texel is kept as 64 bits).
+pub const MAX_TEXTURE_PROJECTIONS: usize = 64;
 /// Samples per texel side at most (16: 256 samples per texel).
 pub const MAX_TEXTURE_SAMPLES: u32 = 16;
 /// Margin at most, texels.
@@ -187,6 +190,9 @@ impl Ctx<'_> {
                 }
             }
         };
+        if chosen.len() > MAX_TEXTURE_PROJECTIONS {
+            return Err(self.err(at, key, format!("bakes {} projections; at most {MAX_TEXTURE_PROJECTIONS} are allowed in one texture", chosen.len())));
+        }
         if chosen.is_empty() {
             return Err(self.err(at, key, format!("bakes no projection: no [[projection]] is onto surface \"{name}\"; a texture needs at least one")));
         }
@@ -209,7 +215,7 @@ impl Ctx<'_> {
         let texels = u64::from(out[0]) * u64::from(out[1]);
         if texels > MAX_TEXTURE_TEXELS {
             let gib = (texels * TEXTURE_BYTES_PER_TEXEL) as f64 / f64::from(1u32 << 30);
-            return Err(self.err(self.line(l), key, format!("{} x {} is {texels} texels, about {gib:.1} GiB of working memory; at most {MAX_TEXTURE_TEXELS} texels (8192 x 8192) are allowed", out[0], out[1])));
+            return Err(self.err(self.line(l), key, format!("{} x {} is {texels} texels, about {gib:.1} GiB of working memory; at most {MAX_TEXTURE_TEXELS} texels (8192 x 4096) are allowed", out[0], out[1])));
         }
         Ok(out)
     }
@@ -238,7 +244,8 @@ impl Ctx<'_> {
 
     /// A mesh surface's own asset, every part with UVs, base colour textures decoded.
     fn texture_asset(&self, file: &Path, line: usize, uv_key: &str, name: &str) -> R<TextureAsset> {
-        let asset = load_asset(file).map_err(|e| self.err(line, uv_key, e))?;
+        let asset = crate::surface::mesh_io::load_asset(file)
+            .map_err(|e| self.err(line, uv_key, e.to_string()))?;
         self.texture_asset_of(asset, line, uv_key, name)
     }
 
@@ -319,15 +326,6 @@ impl Ctx<'_> {
     }
 }
 
-/// TEMPORARY, in the texbake branch only: stands for `crate::surface::mesh_io::load_asset`
-/// until that loader lands on main, and is replaced by it then.
-fn load_asset(path: &Path) -> Result<MeshAsset, String> {
-    Err(format!(
-        "not yet: reading the UVs of mesh {} needs the asset loader (issue 10, texload)",
-        path.display()
-    ))
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -350,6 +348,7 @@ mod tests {
         let asset = |parts| MeshAsset {
             path: "meshes/plain.obj".into(),
             parts,
+            ..MeshAsset::default()
         };
         let with = part(Some(vec![glam::DVec2::ZERO; 3]));
         let e = cx
