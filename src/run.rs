@@ -45,7 +45,12 @@ pub enum BakeError {
     Scene(#[from] SceneError),
     /// The output path is not usable (bad extension): bad input.
     #[error("{path}: {message}")]
-    Output { path: PathBuf, message: String },
+    Output {
+        /// The output path given.
+        path: PathBuf,
+        /// What is wrong with it and what was expected.
+        message: String,
+    },
     /// Writing the file failed (disk, permissions): an internal failure, not the input's fault.
     #[error(transparent)]
     Export(#[from] ExportError),
@@ -70,8 +75,11 @@ pub struct BakeOptions {
 /// What one baked item measured.
 #[derive(Clone, Debug)]
 pub struct ItemReport {
+    /// The item's glTF node name (`projection:<projector>:<surface>`, ...).
     pub node: String,
+    /// Its stats over the clip: the worst frame's error, the counts summed (see `clip_stats`).
     pub stats: BakeStats,
+    /// The scene's tolerance it was baked to, texels.
     pub tolerance: f64,
     /// How it was written.
     pub encoding: Encoding,
@@ -94,9 +102,13 @@ pub struct TextureReport {
 /// What a bake wrote and measured.
 #[derive(Clone, Debug)]
 pub struct BakeReport {
+    /// The main file written (`.glb`, or the `.gltf` beside its `.bin` and image).
     pub file: PathBuf,
+    /// Total bytes of all files written.
     pub bytes: u64,
+    /// One per baked item, in the order the items were baked.
     pub items: Vec<ItemReport>,
+    /// Where the time went.
     pub timings: Timings,
 }
 
@@ -114,6 +126,7 @@ pub struct Timings {
 }
 
 impl Timings {
+    /// The four phases together.
     pub fn total(&self) -> Duration {
         self.pose + self.compute + self.encode + self.write
     }

@@ -6,7 +6,7 @@
 //! (conforming), and repeat until all are below it or the size / budget limits
 //! ([`RefineLimits`]) stop it. A working triangle keeps its measurement until it is split, so a
 //! round only measures what it made. In a clip (slide method) a triangle is measured frame by
-//! frame ([`probe_order`]) and stops once it is over the tolerance in one frame, where it is
+//! frame (`probe_order`) and stops once it is over the tolerance in one frame, where it is
 //! sure to be split.
 
 mod assemble;
@@ -30,6 +30,7 @@ pub const SAME_POINT_RELATIVE: f64 = 1e-9;
 
 /// Everything a projection bake needs at one instant.
 pub struct ProjectionInput<'a> {
+    /// The surface the picture lands on, posed at this instant.
     pub surface: &'a PosedSurface,
     /// The lamp `L`.
     pub light: DVec3,
@@ -39,11 +40,15 @@ pub struct ProjectionInput<'a> {
     pub eye: DVec3,
     /// Slide image size in texels.
     pub texels: DVec2,
+    /// Which bake: the slide method (A) or the surface method (B).
     pub method: ProjectionMethod,
+    /// How lamp rays meet the surface.
     pub intersect: IntersectMethod,
     /// Starting grid: slide cells (slide method) or surface cells (surface method).
     pub resolution: [u32; 2],
+    /// Whether parts the lamp cannot see (own and cast shadows) are left out.
     pub shadows: bool,
+    /// `b` of the shading `g = b + |l . n| (1 - b)`, 0..1, at this instant.
     pub brightness: f64,
     /// Largest texture error to aim for, texels.
     pub tolerance: f64,
@@ -64,7 +69,7 @@ impl ProjectionInput<'_> {
 }
 
 /// Bakes one projection over the frames of a clip. The slide method shares one refined slide
-/// triangulation across the frames (see [`slide_method::bake_clip`]); the surface method bakes
+/// triangulation across the frames (see `slide_method::bake_clip`); the surface method bakes
 /// each frame on its own, in parallel.
 pub fn bake_projection_clip(inputs: &[ProjectionInput]) -> Vec<BakedMesh> {
     match inputs.first().map(|i| i.method) {
