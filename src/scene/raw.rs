@@ -53,6 +53,8 @@ pub struct RawScene {
     /// `[[reflection]]` tables: a slide's picture seen in a mirror.
     #[serde(default)]
     pub reflection: Vec<Spanned<RawReflection>>,
+    #[serde(default)]
+    pub texture: Vec<Spanned<RawTexture>>,
 }
 
 /// The `[output]` table (the scene format's Tables section).
@@ -254,4 +256,21 @@ pub struct RawReflection {
     pub resolution: Option<NumList>,
     /// `reflectance`: the reflection's `COLOR_0`, 0..1 (may use `t`).
     pub reflectance: Option<Num>,
+}
+
+/// `[[texture]]`: the projections onto a surface baked into its own UV texture.
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RawTexture {
+    pub surface: Option<Spanned<String>>,
+    /// `"all"` or a list of `[[projection]]` indices.
+    pub projections: Option<Spanned<toml::Value>>,
+    pub size: Option<NumList>,
+    pub uv: Option<Spanned<String>>,
+    pub base: Option<Spanned<String>>,
+    pub blend: Option<Spanned<String>>,
+    pub ambient: Option<Num>,
+    pub margin: Option<Num>,
+    pub samples: Option<Num>,
+    pub file: Option<Spanned<String>>,
 }
