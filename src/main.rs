@@ -113,6 +113,10 @@ enum Command {
         /// quick look at an animation.
         #[arg(long, value_name = "N", value_parser = clap::value_parser!(u32).range(1..))]
         frames: Option<u32>,
+        /// How vertex data is stored, instead of the scene's output.compress: none (f32) or
+        /// quantize (KHR_mesh_quantization where the texture error stays within the tolerance).
+        #[arg(long, value_name = "HOW", value_parser = slidecast::scene::Compress::NAMES)]
+        compress: Option<String>,
         /// Print nothing but errors.
         #[arg(short, long)]
         quiet: bool,
@@ -460,6 +464,7 @@ fn print_report(report: &BakeReport) {
             );
         }
     }
+    print_quantized(&report.quantized);
     let t = &report.timings;
     eprintln!(
         "wrote {} ({} bytes) in {:.2} s: pose {:.2} s, compute {:.2} s, encode {:.2} s, write {:.2} s",
@@ -471,6 +476,27 @@ fn print_report(report: &BakeReport) {
         t.encode.as_secs_f64(),
         t.write.as_secs_f64()
     );
+}
+
+/// One line per quantized (or, its error too large, unquantized) textured mesh: the texture
+/// error re-measured after quantizing.
+fn print_quantized(meshes: &[slidecast::export::QuantizedMesh]) {
+    for q in meshes {
+        let (Some(added), Some(error)) = (q.added_error_texels, q.error_texels) else {
+            continue;
+        };
+        let what = if q.quantized {
+            "quantized"
+        } else {
+            "kept f32 (quantized, it would pass the tolerance)"
+        };
+        eprintln!(
+            "{}: {what}: position step {:.3} mm, UVs {}; texture error after quantizing max {error:.3} texels (+{added:.4})",
+            q.mesh,
+            q.position_step * 1e3,
+            if q.uv_quantized { "16-bit" } else { "f32" },
+        );
+    }
 }
 
 fn main() -> ExitCode {
@@ -529,6 +555,7 @@ fn main() -> ExitCode {
             output,
             no_refine,
             frames,
+            compress,
             quiet,
         } => {
             let mut scene = match load(scene.as_deref()) {
@@ -540,6 +567,12 @@ fn main() -> ExitCode {
             };
             if let Some(n) = frames {
                 scene.output.frames = scene.output.frames.min(n);
+            }
+            if let Some(c) = compress
+                .as_deref()
+                .and_then(slidecast::scene::Compress::from_name)
+            {
+                scene.output.compress = c;
             }
             let bar = Bar::new(!quiet);
             let result = bake_scene_watched(&scene, &BakeOptions { output, no_refine }, &bar);

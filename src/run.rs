@@ -21,13 +21,13 @@ use crate::bake::reflection::{ReflectionInput, bake_reflection_clip};
 use crate::bake::{BakeStats, BakedMesh};
 use crate::export::encode::encode_item;
 use crate::export::{
-    ExportCamera, ExportError, ExportImage, ExportLight, ExportMaterial, ExportMesh, ExportScene,
-    NodeTrack, write_scene,
+    Compression, ExportCamera, ExportError, ExportImage, ExportLight, ExportMaterial, ExportMesh,
+    ExportScene, NodeTrack, QuantizedMesh, write_scene,
 };
 use crate::progress::{Progress, Silent};
 use crate::scene::item::{Item, ItemKind};
 use crate::scene::pose::Pose;
-use crate::scene::{Scene, SceneError};
+use crate::scene::{Compress, Scene, SceneError};
 
 pub use crate::export::encode::Encoding;
 use rayon::prelude::*;
@@ -81,6 +81,8 @@ pub struct BakeReport {
     pub bytes: u64,
     pub items: Vec<ItemReport>,
     pub timings: Timings,
+    /// What quantizing measured per mesh (`[output] compress = "quantize"`; else empty).
+    pub quantized: Vec<QuantizedMesh>,
 }
 
 /// Where a bake's time went (wall clock).
@@ -166,6 +168,7 @@ pub fn bake_scene_watched(
         bytes: stats.bytes,
         items,
         timings,
+        quantized: stats.quantized,
     })
 }
 
@@ -447,9 +450,19 @@ fn build_export(
     let encode_started = Instant::now();
     let mut compute = Duration::ZERO;
     let times: Vec<f64> = poses.iter().map(|p| p.t).collect();
-    let mut export = ExportScene::default();
+    let mut export = ExportScene {
+        compression: match scene.output.compress {
+            Compress::None => Compression::None,
+            Compress::Quantize => Compression::Quantize {
+                tolerance: scene.output.tolerance,
+            },
+        },
+        ..Default::default()
+    };
     add_eye(&mut export, poses, &times);
-    add_projectors(&mut export, scene, poses, &times);
+    if scene.output.lights {
+        add_projectors(&mut export, scene, poses, &times);
+    }
     add_images(&mut export, scene);
     let items = scene.items();
     let surfaces = if scene.output.surfaces {
@@ -479,11 +492,22 @@ fn build_export(
         let baked = timed(&mut compute, || inputs.bake());
         sink.add(item, &baked);
     }
-    export.generator_extras =
-        Some(serde_json::json!({"slidecast": {"scene": scene.path.display().to_string()}}));
+    export.generator_extras = Some(asset_extras(scene, poses));
     timings.compute += compute;
     timings.encode += encode_started.elapsed().saturating_sub(compute);
     (export, reports)
+}
+
+/// The asset's extras: `{"slidecast": {"scene", "fps", "frames", "aspect"}}`, what a viewer needs
+/// to play the bake as it was made (the Blender add-on sets its scene from them); `aspect` is
+/// the eye's at frame 0.
+fn asset_extras(scene: &Scene, poses: &[Pose]) -> serde_json::Value {
+    serde_json::json!({"slidecast": {
+        "scene": scene.path.display().to_string(),
+        "fps": scene.output.fps,
+        "frames": scene.output.frames,
+        "aspect": poses[0].eye.aspect,
+    }})
 }
 
 /// The camera `eye` at the first pose, and its track when it moves.
@@ -510,7 +534,8 @@ fn add_eye(export: &mut ExportScene, poses: &[Pose], times: &[f64]) {
 }
 
 /// The spot light `projector:<name>` of each projector at the first pose, aimed at its slide's
-/// centre with a cone that covers the slide, and its track when it moves.
+/// centre with a cone that covers the slide, of the projector's `intensity`, and its track when
+/// it moves (none of it when `[output] lights = false`).
 fn add_projectors(export: &mut ExportScene, scene: &Scene, poses: &[Pose], times: &[f64]) {
     let pose = &poses[0];
     for (i, (def, p)) in scene.projectors.iter().zip(&pose.projectors).enumerate() {
@@ -521,7 +546,7 @@ fn add_projectors(export: &mut ExportScene, scene: &Scene, poses: &[Pose], times
             position: p.light,
             aim: p.frame.center,
             outer_cone_rad: (half_diagonal / p.frame.plane_distance(p.light)).atan(),
-            intensity: 500.0,
+            intensity: def.intensity,
         });
         let keys = poses
             .iter()

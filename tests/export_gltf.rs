@@ -23,6 +23,12 @@ fn t(i: usize) -> f64 {
     i as f64 / FPS
 }
 
+/// The STEP key of time `t`: the largest f32 not after it.
+fn step_key(t: f64) -> f32 {
+    let x = t as f32;
+    if f64::from(x) > t { x.next_down() } else { x }
+}
+
 /// slidecast world (Z up) to glTF (Y up), as the writer does.
 fn to_gltf(p: DVec3) -> DVec3 {
     DVec3::new(p.x, p.z, -p.y)
@@ -495,9 +501,13 @@ fn flipbook_visibility_is_step_scale() {
             panic!()
         };
         let s: Vec<[f32; 3]> = s.collect();
-        // visible exactly from t(k) until t(k + 1)
+        // visible exactly from t(k) until t(k + 1); each STEP key is the largest f32 not
+        // after its frame time, so a viewer at exactly t(k) shows frame k
         for (time, scale) in times.iter().zip(&s) {
-            let visible = *time == t(k) as f32;
+            let frame = (0..=n).find(|&j| step_key(t(j)) == *time);
+            let frame = frame.unwrap_or_else(|| panic!("node {k}: key {time} is no frame's"));
+            assert!(f64::from(*time) <= t(frame) && f64::from(time.next_up()) > t(frame));
+            let visible = frame == k;
             assert_eq!(
                 *scale,
                 if visible { [1.0; 3] } else { [0.0; 3] },

@@ -178,6 +178,39 @@ pub struct ExportScene {
     pub morph_tracks: Vec<MorphTrack>,
     /// Written to `asset.extras`.
     pub generator_extras: Option<serde_json::Value>,
+    /// How vertex data is stored.
+    pub compression: Compression,
+}
+
+/// How vertex data is stored (`[output] compress`).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub enum Compression {
+    /// `f32` everywhere.
+    #[default]
+    None,
+    /// KHR_mesh_quantization integers (see [`gltf`]'s `quantize` module), for each mesh whose
+    /// texture error after quantizing stays within `tolerance` texels; the others stay `f32`.
+    Quantize {
+        /// The scene's `output.tolerance`, texels.
+        tolerance: f64,
+    },
+}
+
+/// What quantizing measured for one mesh ([`Compression::Quantize`]).
+#[derive(Clone, Debug, PartialEq)]
+pub struct QuantizedMesh {
+    /// The mesh's name.
+    pub mesh: String,
+    /// The position step, metres (`s / 32767`).
+    pub position_step: f64,
+    /// Whether the UVs were quantized (all in 0..=1) or stayed `f32`.
+    pub uv_quantized: bool,
+    /// The largest texture error quantizing adds, texels (`None`: an untextured mesh).
+    pub added_error_texels: Option<f64>,
+    /// The bake's error plus the added error, texels (`None`: an untextured mesh).
+    pub error_texels: Option<f64>,
+    /// Written quantized; `false`: `error_texels` would pass the tolerance, so it stayed `f32`.
+    pub quantized: bool,
 }
 
 /// What [`write_scene`] wrote.
@@ -195,6 +228,8 @@ pub struct WriteStats {
     pub encode_time: std::time::Duration,
     /// Time spent writing the files (temporary files, then renamed into place).
     pub write_time: std::time::Duration,
+    /// What quantizing measured, per mesh (empty unless [`Compression::Quantize`]).
+    pub quantized: Vec<QuantizedMesh>,
 }
 
 /// Why a scene could not be written. Every variant but [`ExportError::Io`] and

@@ -50,6 +50,35 @@ pub struct Output {
     pub tolerance: f64,
     /// Also write the untextured screen and mirror surfaces.
     pub surfaces: bool,
+    /// Write the projectors' spot lights `projector:<name>` (KHR_lights_punctual).
+    pub lights: bool,
+    /// How vertex data is stored.
+    pub compress: Compress,
+}
+
+/// `[output] compress`: how vertex data is stored.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum Compress {
+    /// `none`: `f32` (every viewer).
+    #[default]
+    None,
+    /// `quantize`: KHR_mesh_quantization integers where the texture error stays within the
+    /// tolerance (Blender 3.4 and three.js open it).
+    Quantize,
+}
+
+impl Compress {
+    /// The values `compress` takes, as a scene file writes them.
+    pub const NAMES: [&'static str; 2] = ["none", "quantize"];
+
+    /// The value for its name in [`Compress::NAMES`].
+    pub fn from_name(name: &str) -> Option<Compress> {
+        match name {
+            "none" => Some(Compress::None),
+            "quantize" => Some(Compress::Quantize),
+            _ => None,
+        }
+    }
 }
 
 /// A number that may vary with time: a compiled expression in `t`, with the key it came from.
@@ -93,6 +122,17 @@ pub struct SlideDef {
     pub line: usize,
 }
 
+/// The default `[[projector]] intensity`, candela: 0, a spot that marks the lamp, its aim and
+/// its cone and lights nothing.
+///
+/// The projected picture is already baked into the unlit `projection:*` meshes, which both
+/// viewers show alike. A lit spot cannot add to that in a way both agree on: its cone is round,
+/// so it lights a disc around the rectangular picture on the `surface:*` copies; and one value
+/// looks different in each, since three.js renders I cd at d m as an irradiance of I / d^2
+/// while Blender 3.4's importer turns I cd into 4 pi I / 683 W, 683 / (4 pi) times dimmer
+/// (the README gives the values to use for each).
+pub const DEFAULT_PROJECTOR_INTENSITY: f64 = 0.0;
+
 /// A `[[projector]]`.
 #[derive(Clone, Debug)]
 pub struct ProjectorDef {
@@ -100,6 +140,9 @@ pub struct ProjectorDef {
     pub light: Vector,
     /// Index into [`Scene::slides`].
     pub slide: usize,
+    /// The spot light's luminous intensity, candela (>= 0, constant); see
+    /// [`DEFAULT_PROJECTOR_INTENSITY`].
+    pub intensity: f64,
 }
 
 /// A surface's `transform`.

@@ -48,6 +48,8 @@ pub struct RawOutput {
     pub fps: Option<Num>,
     pub tolerance: Option<Num>,
     pub surfaces: Option<Spanned<bool>>,
+    pub lights: Option<Spanned<bool>>,
+    pub compress: Option<Spanned<String>>,
 }
 
 #[derive(Debug, Default, Deserialize)]
@@ -78,6 +80,7 @@ pub struct RawProjector {
     pub name: Option<Spanned<String>>,
     pub light: Option<NumList>,
     pub slide: Option<Spanned<String>>,
+    pub intensity: Option<Num>,
 }
 
 #[derive(Debug, Deserialize)]

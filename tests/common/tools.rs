@@ -17,6 +17,9 @@
 //!   (default `<repo>/.tools/node_modules`, as `npm install --prefix .tools gltf-validator` makes
 //!   it), run by `$SLIDECAST_NODE` or `node` on the PATH through `tests/validate.js`.
 //! - Blender: `$SLIDECAST_BLENDER` or `blender` on the PATH, running `tests/blender_report.py`.
+//! - three.js: the npm package `three` in `$SLIDECAST_THREE_DIR/node_modules` (default the
+//!   validator's folder, `<repo>/.tools`), loaded in headless Chromium (`$SLIDECAST_CHROMIUM`, or
+//!   `chromium` / `chromium-browser` on the PATH) by `tests/threejs.js` with node.
 //!
 //! Each tool run is killed after `$SLIDECAST_TOOL_TIMEOUT_S` seconds (default 300).
 
@@ -409,9 +412,183 @@ impl Blender {
         }
     }
 
+    /// Runs `blender -b --factory-startup --python SCRIPT -- ARGS` with the extra environment
+    /// `env`, and returns the JSON after the first line starting with `mark`; `Err` with
+    /// Blender's output when there is none or Blender failed.
+    pub fn run_script(
+        &self,
+        script: &Path,
+        args: &[&std::ffi::OsStr],
+        env: &[(&str, &std::ffi::OsStr)],
+        mark: &str,
+    ) -> Result<serde_json::Value, String> {
+        let mut cmd = Command::new(&self.program);
+        cmd.args(["-b", "--factory-startup", "--python"])
+            .arg(script)
+            .arg("--")
+            .args(args);
+        for (k, v) in env {
+            cmd.env(k, v);
+        }
+        let out = run(cmd)?;
+        let line = out.stdout.lines().find_map(|l| l.strip_prefix(mark));
+        match line {
+            Some(json) if out.status.success() => serde_json::from_str(json)
+                .map_err(|e| format!("unreadable report ({e}): {}", tail(json, 2000))),
+            _ => Err(format!(
+                "{} failed ({}):\n{}\n{}",
+                script.display(),
+                out.status,
+                tail(&out.stdout, 4000),
+                tail(&out.stderr, 4000)
+            )),
+        }
+    }
+
     /// Imports `path`; panics with Blender's output when that fails.
     pub fn import_report(&self, path: &Path) -> BlenderReport {
         self.try_import_report(path)
             .unwrap_or_else(|e| panic!("{e}"))
+    }
+}
+
+// ---------------------------------------------------------------------------------------------
+// three.js in headless Chromium
+
+/// three.js's GLTFLoader and AnimationMixer in headless Chromium, driven by `tests/threejs.js`.
+#[derive(Clone, Debug)]
+pub struct ThreeJs {
+    pub node: PathBuf,
+    /// The `node_modules` folder holding `three`.
+    pub modules: PathBuf,
+    pub chromium: PathBuf,
+    pub script: PathBuf,
+}
+
+/// One file for [`ThreeJs::probe`]: its path, and the frames to seek to (`i / fps`, `i < frames`).
+#[derive(Clone, Debug, serde::Serialize)]
+pub struct ThreeJsFile {
+    pub path: PathBuf,
+    pub fps: f64,
+    pub frames: usize,
+}
+
+/// A node three.js made (see `tests/threejs_probe.js`).
+#[derive(Clone, Debug, Deserialize)]
+pub struct ThreeJsNode {
+    /// three.js's own name (sanitized: no `:`, `/`, `.`, `[`, `]`; made unique).
+    pub name: String,
+    /// `userData.name`: the glTF node's name.
+    pub slidecast: String,
+    #[serde(rename = "type")]
+    pub kind: String,
+    /// `getObjectByName(slidecast name)` returns this node.
+    pub by_name: bool,
+    /// The README's `objectBySlidecastName` returns this node.
+    pub by_slidecast_name: bool,
+    pub morph_targets: usize,
+}
+
+/// An animation track and the node it animates.
+#[derive(Clone, Debug, Deserialize)]
+pub struct ThreeJsTrack {
+    pub track: String,
+    pub property: String,
+    /// The slidecast name of the animated node.
+    pub node: String,
+}
+
+/// A morph mesh at one seek: which target has the largest weight, and how far the morphed
+/// vertices are from that target's.
+#[derive(Clone, Debug, Deserialize)]
+pub struct ThreeJsMorph {
+    pub target: usize,
+    pub weight: f64,
+    /// Largest distance of a morphed vertex coordinate from that target's.
+    pub error: f64,
+    /// Largest distance between that target's vertex coordinates and its neighbour's.
+    pub step: f64,
+}
+
+/// The scene at one seek (`mixer.setTime(i / fps)`).
+#[derive(Clone, Debug, Deserialize)]
+pub struct ThreeJsFrame {
+    /// Slidecast names of the meshes with a non-zero world scale.
+    pub visible: Vec<String>,
+    pub morph: std::collections::BTreeMap<String, ThreeJsMorph>,
+}
+
+/// What three.js made of one file.
+#[derive(Clone, Debug, Deserialize)]
+pub struct ThreeJsFileReport {
+    pub nodes: Vec<ThreeJsNode>,
+    pub tracks: Vec<ThreeJsTrack>,
+    pub duration: Option<f64>,
+    pub frames: Vec<ThreeJsFrame>,
+}
+
+/// What three.js made of every file, in order.
+#[derive(Clone, Debug, Deserialize)]
+pub struct ThreeJsReport {
+    /// `THREE.REVISION`.
+    pub three: String,
+    pub files: Vec<ThreeJsFileReport>,
+}
+
+/// three.js, if node, Chromium and the `three` package are all there (see the module doc).
+pub fn threejs() -> Option<ThreeJs> {
+    let node = find_program("SLIDECAST_NODE", &["node", "nodejs"])?;
+    let chromium = find_program("SLIDECAST_CHROMIUM", &["chromium", "chromium-browser"])?;
+    let dir = ["SLIDECAST_THREE_DIR", "SLIDECAST_VALIDATOR_DIR"]
+        .iter()
+        .find_map(|v| std::env::var_os(v).filter(|d| !d.is_empty()))
+        .map(PathBuf::from)
+        .unwrap_or_else(|| repo_root().join(".tools"));
+    let modules = dir.join("node_modules");
+    if !modules.join("three").join("package.json").is_file() {
+        return None;
+    }
+    Some(ThreeJs {
+        node,
+        modules,
+        chromium,
+        script: repo_root().join("tests").join("threejs.js"),
+    })
+}
+
+/// [`threejs`], or (when missing) a skip message and `None`, or a panic under `CI=true`.
+pub fn require_threejs() -> Option<ThreeJs> {
+    required(
+        threejs(),
+        "three.js",
+        "needs node, `apt-get install -y chromium` and `npm install --prefix .tools three@0.187.0`, or SLIDECAST_THREE_DIR / SLIDECAST_CHROMIUM",
+    )
+}
+
+impl ThreeJs {
+    /// Loads every file in one page; panics with the driver's output when that fails.
+    pub fn probe(&self, files: &[ThreeJsFile]) -> ThreeJsReport {
+        let spec_dir = tempfile::tempdir().expect("a temporary folder");
+        let spec = spec_dir.path().join("spec.json");
+        let text = serde_json::json!({ "files": files }).to_string();
+        std::fs::write(&spec, text).expect("spec written");
+        let mut cmd = Command::new(&self.node);
+        cmd.arg(&self.script)
+            .arg(&self.modules)
+            .arg(&self.chromium)
+            .arg(&spec);
+        let out = run(cmd).unwrap_or_else(|e| panic!("{e}"));
+        let line = out.stdout.lines().rev().find(|l| l.starts_with('{'));
+        match line {
+            Some(json) if out.status.success() => serde_json::from_str(json).unwrap_or_else(|e| {
+                panic!("unreadable three.js report ({e}): {}", tail(json, 2000))
+            }),
+            _ => panic!(
+                "three.js could not load {files:?} ({}):\n{}\n{}",
+                out.status,
+                tail(&out.stdout, 4000),
+                tail(&out.stderr, 4000)
+            ),
+        }
     }
 }

@@ -6,6 +6,10 @@
 //! - morph weights: LINEAR one-hot keys, weight `i` = 1 at key `i`;
 //! - visibility: STEP scale 1/0 of the flipbook's nodes.
 //!
+//! Key times: LINEAR keys at the `f32` nearest `i / fps`, STEP keys at the largest `f32` not
+//! after it (scene-format.md; [`KeyRounding`]): a STEP key just above `i / fps` would keep
+//! showing frame `i - 1` to a viewer that seeks to exactly `i / fps`.
+//!
 //! Tracks are checked here: each names a node of the right kind (a morph track whose mesh was
 //! left out for having no triangles is dropped with it), and has as many keys as values.
 
@@ -16,7 +20,7 @@ use json::validation::Checked::Valid;
 use json::{Index, animation};
 
 use super::super::{ExportError, ExportScene, MorphTrack, NodeTrack};
-use super::buffer::Builder;
+use super::buffer::{Builder, KeyRounding};
 use super::meshes::VisibilityKeys;
 use super::{NodeKind, NodeMap, look_at_pose};
 
@@ -79,12 +83,12 @@ pub(super) fn add_animation(
             morph_track(b, &mut out, mt, node, targets)?;
         }
     }
-    for &(node, name, keys) in visibility {
+    for &(node, name, keys, shown) in visibility {
         let times: Vec<f64> = keys.iter().map(|k| k.0).collect();
-        let input = b.times(name, &times)?;
+        let input = b.times(name, &times, KeyRounding::Floor)?;
         let scales: Vec<[f32; 3]> = keys
             .iter()
-            .map(|k| if k.1 { [1.0; 3] } else { [0.0; 3] })
+            .map(|k| if k.1 { [shown; 3] } else { [0.0; 3] })
             .collect();
         let output = b.floats(&scales, None, false);
         out.add(
@@ -143,7 +147,7 @@ fn look_at_track(
             ),
         });
     }
-    let input = b.times(&tr.node_name, &tr.times)?;
+    let input = b.times(&tr.node_name, &tr.times, KeyRounding::Nearest)?;
     let mut translations = Vec::with_capacity(n);
     let mut rotations: Vec<[f32; 4]> = Vec::with_capacity(n);
     for i in 0..n {
@@ -221,7 +225,7 @@ fn morph_track(
             ),
         });
     }
-    let input = b.times(&mt.mesh_name, &mt.times)?;
+    let input = b.times(&mt.mesh_name, &mt.times, KeyRounding::Nearest)?;
     let mut w = vec![[0.0f32; 1]; targets * targets];
     for i in 0..targets {
         w[i * targets + i] = [1.0];

@@ -10,23 +10,27 @@ use gltf_json as json;
 use json::validation::Checked::Valid;
 use json::{Index, buffer, mesh};
 
-use super::super::{ExportError, ExportMaterial, ExportMesh, WriteStats};
-use super::buffer::{Builder, SHARE_MORPH, f32_of, non_finite, raw, vec3_f32};
+use super::super::{ExportError, ExportMaterial, ExportMesh, QuantizedMesh, WriteStats};
+use super::buffer::{
+    Builder, SHARE_MORPH, SHARE_MORPH_QUANTIZED, f32_of, non_finite, raw, vec3_f32,
+};
+use super::quantize::Quantized;
 use super::{NodeKind, NodeMap, to_gltf};
 
 /// A mesh that passed the checks, converted to what is written.
 pub(super) struct Prepared<'a> {
     pub(super) src: &'a ExportMesh,
-    positions: Vec<[f32; 3]>,
-    normals: Vec<[f32; 3]>,
-    uvs: Option<Vec<[f32; 2]>>,
-    colors: Option<Vec<[f32; 3]>>,
-    triangles: Vec<[u32; 3]>,
-    morph_deltas: Vec<Vec<[f32; 3]>>,
+    pub(super) positions: Vec<[f32; 3]>,
+    pub(super) normals: Vec<[f32; 3]>,
+    pub(super) uvs: Option<Vec<[f32; 2]>>,
+    pub(super) colors: Option<Vec<[f32; 3]>>,
+    pub(super) triangles: Vec<[u32; 3]>,
+    pub(super) morph_deltas: Vec<Vec<[f32; 3]>>,
 }
 
-/// A mesh node's visibility keys: node, name, keys.
-pub(super) type VisibilityKeys<'a> = (Index<json::Node>, &'a str, &'a [(f64, bool)]);
+/// A mesh node's visibility keys: node, name, keys, and the scale it is shown at (1, or a
+/// quantized mesh's scale).
+pub(super) type VisibilityKeys<'a> = (Index<json::Node>, &'a str, &'a [(f64, bool)], f32);
 
 /// Checks mesh `m` and converts it; `Ok(None)` when no triangle is left (the mesh is then listed
 /// in `stats.skipped_meshes`). Degenerate triangles are counted in `stats.dropped_triangles`.
@@ -209,34 +213,38 @@ fn morph_deltas(m: &ExportMesh, base: &[DVec3]) -> Result<Vec<Vec<[f32; 3]>>, Ex
     Ok(morph_deltas)
 }
 
-/// Writes every prepared mesh and its node (with the material `material_of` gives it), records
-/// the nodes in `node_of`, and returns the visibility keys of those that have them.
+/// Writes every prepared mesh and its node (with the material `material_of` gives it, and
+/// `quantized[i]`'s data and node transform where there is one), records the nodes in `node_of`,
+/// and returns the visibility keys of those that have them.
 pub(super) fn add_meshes<'a>(
     b: &mut Builder,
     prepared: &[Prepared<'a>],
+    quantized: &[(Option<Quantized>, Option<QuantizedMesh>)],
     material_of: &[(ExportMaterial, Index<json::Material>)],
     node_of: &mut NodeMap<'a>,
 ) -> Result<Vec<VisibilityKeys<'a>>, ExportError> {
     let mut visibility: Vec<VisibilityKeys<'a>> = Vec::new();
-    for p in prepared {
+    for (p, (q, report)) in prepared.iter().zip(quantized) {
         let m = p.src;
         let material = material_of
             .iter()
             .find(|(mm, _)| *mm == m.material)
             .map(|(_, i)| *i);
-        let mesh_idx = add_mesh(b, p, material)?;
+        let mesh_idx = add_mesh(b, p, q.as_ref(), material)?;
         let keys = m.visibility.as_deref().filter(|k| !k.is_empty());
+        let shown = q.as_ref().map_or(1.0, |q| q.scale);
         let scale = match keys {
             Some(k) if !k[0].1 => Some([0.0, 0.0, 0.0]),
-            _ => None,
+            _ => q.as_ref().map(|_| [shown; 3]),
         };
-        let extras = match &m.extras {
-            Some(v) => Some(raw(v)?),
+        let extras = match node_extras(m, report.as_ref()) {
+            Some(v) => Some(raw(&v)?),
             None => None,
         };
         let node = b.root.push(json::Node {
             mesh: Some(mesh_idx),
             name: Some(m.name.clone()),
+            translation: q.as_ref().map(|q| q.translation),
             scale,
             extras,
             ..Default::default()
@@ -244,19 +252,43 @@ pub(super) fn add_meshes<'a>(
         let targets = p.morph_deltas.len();
         node_of.insert(&m.name, (node, NodeKind::Mesh { targets }));
         if let Some(k) = keys {
-            visibility.push((node, &m.name, k));
+            visibility.push((node, &m.name, k, shown));
         }
     }
     Ok(visibility)
 }
 
-/// The glTF mesh of one prepared mesh: its attributes, indices and morph targets (named
-/// `frame <k>` in the mesh's extras, default weights one-hot at frame 0).
-fn add_mesh(
-    b: &mut Builder,
-    p: &Prepared<'_>,
-    material: Option<Index<json::Material>>,
-) -> Result<Index<json::Mesh>, ExportError> {
+/// The node's extras: the mesh's own, with `slidecast.quantization` added when quantizing
+/// measured it (`{"quantized", "position_step", "uv_quantized", "added_error_texels",
+/// "error_texels"}`).
+fn node_extras(m: &ExportMesh, report: Option<&QuantizedMesh>) -> Option<serde_json::Value> {
+    let Some(r) = report else {
+        return m.extras.clone();
+    };
+    let mut v = m.extras.clone().unwrap_or_else(|| serde_json::json!({}));
+    let q = serde_json::json!({
+        "quantized": r.quantized,
+        "position_step": r.position_step,
+        "uv_quantized": r.uv_quantized,
+        "added_error_texels": r.added_error_texels,
+        "error_texels": r.error_texels,
+    });
+    if let Some(obj) = v.as_object_mut() {
+        let sc = obj
+            .entry("slidecast")
+            .or_insert_with(|| serde_json::json!({}));
+        if let Some(sc) = sc.as_object_mut() {
+            sc.insert("quantization".to_owned(), q);
+        }
+    }
+    Some(v)
+}
+
+/// A primitive's attributes, by semantic.
+type Attributes = BTreeMap<json::validation::Checked<mesh::Semantic>, Index<json::Accessor>>;
+
+/// The attributes as `f32`.
+fn float_attributes(b: &mut Builder, p: &Prepared<'_>) -> Attributes {
     let mut attributes = BTreeMap::new();
     let vb = Some(buffer::Target::ArrayBuffer);
     attributes.insert(
@@ -273,12 +305,57 @@ fn add_mesh(
     if let Some(c) = &p.colors {
         attributes.insert(Valid(mesh::Semantic::Colors(0)), b.floats(c, vb, false));
     }
+    attributes
+}
+
+/// The attributes as normalized integers (UVs `f32` where [`Quantized::uvs`] is `None`).
+fn quantized_attributes(b: &mut Builder, p: &Prepared<'_>, q: &Quantized) -> Attributes {
+    let mut attributes = BTreeMap::new();
+    attributes.insert(
+        Valid(mesh::Semantic::Positions),
+        b.ints(&q.positions, true, true),
+    );
+    attributes.insert(
+        Valid(mesh::Semantic::Normals),
+        b.ints(&q.normals, true, false),
+    );
+    match (&q.uvs, &p.uvs) {
+        (Some(uv), _) => {
+            attributes.insert(Valid(mesh::Semantic::TexCoords(0)), b.ints(uv, true, false));
+        }
+        (None, Some(uv)) => {
+            let vb = Some(buffer::Target::ArrayBuffer);
+            attributes.insert(Valid(mesh::Semantic::TexCoords(0)), b.floats(uv, vb, false));
+        }
+        (None, None) => {}
+    }
+    if let Some(c) = &q.colors {
+        attributes.insert(Valid(mesh::Semantic::Colors(0)), b.ints(c, true, false));
+    }
+    attributes
+}
+
+/// The glTF mesh of one prepared mesh: its attributes, indices and morph targets (named
+/// `frame <k>` in the mesh's extras, default weights one-hot at frame 0).
+fn add_mesh(
+    b: &mut Builder,
+    p: &Prepared<'_>,
+    q: Option<&Quantized>,
+    material: Option<Index<json::Material>>,
+) -> Result<Index<json::Mesh>, ExportError> {
+    let attributes = match q {
+        Some(q) => quantized_attributes(b, p, q),
+        None => float_attributes(b, p),
+    };
+    let vb = Some(buffer::Target::ArrayBuffer);
     let indices = b.indices(&p.triangles, p.positions.len());
     let targets = (!p.morph_deltas.is_empty()).then(|| {
-        p.morph_deltas
-            .iter()
-            .map(|d| mesh::MorphTarget {
-                positions: Some(b.shared_floats(SHARE_MORPH, d, vb, true)),
+        (0..p.morph_deltas.len())
+            .map(|k| mesh::MorphTarget {
+                positions: Some(match q {
+                    Some(q) => b.shared_ints(SHARE_MORPH_QUANTIZED, &q.morph_deltas[k]),
+                    None => b.shared_floats(SHARE_MORPH, &p.morph_deltas[k], vb, true),
+                }),
                 normals: None,
                 tangents: None,
             })

@@ -42,6 +42,7 @@ mod camera;
 mod lights;
 mod materials;
 mod meshes;
+mod quantize;
 mod textures;
 
 use std::collections::{HashMap, HashSet};
@@ -53,7 +54,7 @@ use json::Index;
 use json::validation::USize64;
 
 use super::files::{self, Staging};
-use super::{ExportError, ExportScene, WriteStats};
+use super::{Compression, ExportError, ExportScene, WriteStats};
 use buffer::{Builder, non_finite, raw, vec3_f32};
 
 /// The spot light's inner cone half-angle as a fraction of the outer one: the falloff from full
@@ -238,7 +239,8 @@ fn build(scene: &ExportScene, format: Format, stem: &str) -> Result<Built, Expor
     let mut node_of: NodeMap<'_> = HashMap::new();
     camera::add_camera(&mut b, scene.camera.as_ref(), &mut node_of)?;
     lights::add_lights(&mut b, &scene.lights, &mut node_of)?;
-    let visibility = meshes::add_meshes(&mut b, &prepared, &material_of, &mut node_of)?;
+    let quantized = quantize_meshes(&mut b, scene, &prepared, &mut stats);
+    let visibility = meshes::add_meshes(&mut b, &prepared, &quantized, &material_of, &mut node_of)?;
     animation::add_animation(&mut b, scene, &node_of, &visibility, &stats.skipped_meshes)?;
     let (root, bin, bin_file) = finish(b, scene, format, stem)?;
     Ok(Built {
@@ -248,6 +250,34 @@ fn build(scene: &ExportScene, format: Format, stem: &str) -> Result<Built, Expor
         image_files,
         stats,
     })
+}
+
+/// Each prepared mesh's quantized data (when [`Compression::Quantize`] and its error allows) and
+/// what was measured, also recorded in `stats.quantized`; KHR_mesh_quantization is then used and
+/// required when any mesh is quantized.
+fn quantize_meshes(
+    b: &mut Builder,
+    scene: &ExportScene,
+    prepared: &[meshes::Prepared<'_>],
+    stats: &mut WriteStats,
+) -> Vec<(Option<quantize::Quantized>, Option<super::QuantizedMesh>)> {
+    let Compression::Quantize { tolerance } = scene.compression else {
+        return prepared.iter().map(|_| (None, None)).collect();
+    };
+    let out: Vec<_> = prepared
+        .iter()
+        .map(|p| {
+            let (q, report) = quantize::quantize(p, scene, tolerance);
+            stats.quantized.push(report.clone());
+            (q, Some(report))
+        })
+        .collect();
+    if out.iter().any(|(q, _)| q.is_some()) {
+        let ext = "KHR_mesh_quantization".to_owned();
+        b.extensions_used.push(ext.clone());
+        b.root.extensions_required.push(ext);
+    }
+    out
 }
 
 /// Names must be unique: tracks find their nodes by name.
@@ -320,7 +350,6 @@ fn finish(
 
 #[cfg(test)]
 mod tests {
-    use super::buffer::times_f32;
     use super::*;
     use crate::export::{ExportMaterial, ExportMesh};
     use glam::DVec2;
@@ -485,24 +514,6 @@ mod tests {
         });
         assert!(matches!(
             build(&s, Format::Glb, "s"),
-            Err(ExportError::BadTimes { index: 1, .. })
-        ));
-    }
-
-    #[test]
-    fn times_must_increase_as_f32() {
-        assert!(times_f32("x", &[0.0, 1.0, 2.0]).is_ok());
-        // distinct as f64, equal as f32
-        assert!(matches!(
-            times_f32("x", &[1.0, 1.0 + 1e-12]),
-            Err(ExportError::BadTimes { index: 1, .. })
-        ));
-        assert!(matches!(
-            times_f32("x", &[-1.0]),
-            Err(ExportError::BadTimes { index: 0, .. })
-        ));
-        assert!(matches!(
-            times_f32("x", &[0.0, f64::NAN]),
             Err(ExportError::BadTimes { index: 1, .. })
         ));
     }

@@ -1,8 +1,10 @@
 //! Images and textures: each image a written mesh uses becomes a glTF image (in the GLB's buffer,
 //! or a file beside a `.gltf`) and a texture, all sharing one sampler (linear, mipmapped, clamped
-//! to the edge). Images no written mesh uses are left out.
+//! to the edge). Images no written mesh uses are left out, and images whose bytes are identical
+//! (two slides showing the built-in test card) are written once: one glTF image and texture
+//! that each of their materials names.
 
-use std::collections::{BTreeMap, HashSet};
+use std::collections::{BTreeMap, HashMap, HashSet};
 
 use gltf_json as json;
 use json::validation::Checked::Valid;
@@ -44,7 +46,8 @@ fn check_image(img: &ExportImage) -> Result<&'static str, ExportError> {
 }
 
 /// Adds the image, texture (and, with the first, the sampler) of every image the `prepared`
-/// meshes use, in the order the meshes first use them. Returns the textures and, for
+/// meshes use, in the order the meshes first use them, once per distinct content (MIME type and
+/// bytes; the image and texture take the first such image's name). Returns the textures and, for
 /// [`Format::Gltf`], the `(file name, image index)` of each image to write beside the document
 /// (`<stem>_<image name>.<ext>`, numbered when two names sanitize alike).
 pub(super) fn add_textures(
@@ -57,6 +60,7 @@ pub(super) fn add_textures(
     let mut image_files = Vec::new();
     let mut texture_of: TextureMap = BTreeMap::new();
     let mut used_files = HashSet::new();
+    let mut by_content: HashMap<(&str, &[u8]), Index<json::Texture>> = HashMap::new();
     for p in prepared {
         let ExportMaterial::Textured { image } = p.src.material else {
             continue;
@@ -66,6 +70,10 @@ pub(super) fn add_textures(
         }
         let img = &scene.images[image];
         let ext = check_image(img)?;
+        if let Some(&tex) = by_content.get(&(img.mime, img.encoded.as_slice())) {
+            texture_of.insert(image, tex);
+            continue;
+        }
         if b.root.samplers.is_empty() {
             b.root.push(texture::Sampler {
                 mag_filter: Some(Valid(texture::MagFilter::Linear)),
@@ -112,6 +120,7 @@ pub(super) fn add_textures(
             extras: None,
         });
         texture_of.insert(image, tex);
+        by_content.insert((img.mime, img.encoded.as_slice()), tex);
     }
     Ok((texture_of, image_files))
 }

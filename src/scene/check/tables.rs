@@ -52,12 +52,17 @@ impl Ctx<'_> {
             None => 0.5,
         };
         let surfaces = raw.surfaces.as_ref().is_none_or(|s| *s.get_ref());
+        let lights = raw.lights.as_ref().is_none_or(|s| *s.get_ref());
+        let compress = self.choice(&raw.compress, "output.compress", &Compress::NAMES)?;
+        let compress = Compress::from_name(compress).unwrap_or_default();
         Ok(Output {
             file,
             frames,
             fps,
             tolerance,
             surfaces,
+            lights,
+            compress,
         })
     }
 
@@ -154,7 +159,31 @@ impl Ctx<'_> {
             "the name of a [[slide]]",
         )?;
         let slide = self.reference(slide_ref, &format!("projector[{i}].slide"), slides)?;
-        Ok(ProjectorDef { name, light, slide })
+        let intensity = self.projector_intensity(&p.intensity, i)?;
+        Ok(ProjectorDef {
+            name,
+            light,
+            slide,
+            intensity,
+        })
+    }
+
+    /// `[[projector]] intensity`: a constant >= 0 (candela), by default
+    /// [`DEFAULT_PROJECTOR_INTENSITY`].
+    fn projector_intensity(&self, n: &Option<Num>, i: usize) -> R<f64> {
+        let Some(n) = n else {
+            return Ok(DEFAULT_PROJECTOR_INTENSITY);
+        };
+        let key = format!("projector[{i}].intensity");
+        let v = self.constant(n, &key)?;
+        if !(v >= 0.0 && v <= f64::from(f32::MAX)) {
+            return Err(self.err(
+                self.line(n),
+                &key,
+                format!("is {v}; expected candela, a number >= 0"),
+            ));
+        }
+        Ok(v)
     }
 
     pub(super) fn projection(
