@@ -62,6 +62,19 @@ pub struct BakeOptions {
     pub no_refine: bool,
 }
 
+/// With `[output] compress = "quantize"` the bake aims at this share of `output.tolerance`,
+/// leaving the rest to quantization: each mesh is then quantized where the bake's error plus
+/// the error quantizing adds stays within the whole tolerance. (On the 120-frame demo at 0.5
+/// texels, quantizing adds 0.086 texels: a bake at the full tolerance, 0.500, leaves no room.)
+pub const QUANTIZE_BAKE_SHARE: f64 = 0.8;
+
+/// `scene` with its tolerance cut to [`QUANTIZE_BAKE_SHARE`] of it, for the bake.
+fn quantize_share(scene: &Scene) -> Scene {
+    let mut s = scene.clone();
+    s.output.tolerance *= QUANTIZE_BAKE_SHARE;
+    s
+}
+
 /// What one baked item measured.
 #[derive(Clone, Debug)]
 pub struct ItemReport {
@@ -159,7 +172,21 @@ pub fn bake_scene_watched(
         pose: started.elapsed(),
         ..Timings::default()
     };
-    let (export, items) = build_export(scene, &poses, options, progress, &mut timings);
+    let reduced;
+    let baked = match scene.output.compress {
+        Compress::Quantize => {
+            reduced = quantize_share(scene);
+            &reduced
+        }
+        Compress::None => scene,
+    };
+    let (mut export, items) = build_export(baked, &poses, options, progress, &mut timings);
+    export.compression = match scene.output.compress {
+        Compress::None => Compression::None,
+        Compress::Quantize => Compression::Quantize {
+            tolerance: scene.output.tolerance,
+        },
+    };
     let stats = write_scene(&file, &export)?;
     timings.encode += stats.encode_time;
     timings.write = stats.write_time;
@@ -450,15 +477,7 @@ fn build_export(
     let encode_started = Instant::now();
     let mut compute = Duration::ZERO;
     let times: Vec<f64> = poses.iter().map(|p| p.t).collect();
-    let mut export = ExportScene {
-        compression: match scene.output.compress {
-            Compress::None => Compression::None,
-            Compress::Quantize => Compression::Quantize {
-                tolerance: scene.output.tolerance,
-            },
-        },
-        ..Default::default()
-    };
+    let mut export = ExportScene::default();
     add_eye(&mut export, poses, &times);
     if scene.output.lights {
         add_projectors(&mut export, scene, poses, &times);
