@@ -23,13 +23,13 @@ use crate::bake::reflection::{ReflectionInput, bake_reflection_clip};
 use crate::bake::{BakeStats, BakedMesh};
 use crate::export::encode::encode_item;
 use crate::export::{
-    ExportCamera, ExportError, ExportImage, ExportLight, ExportMaterial, ExportMesh, ExportScene,
-    NodeTrack, write_scene,
+    Compression, ExportCamera, ExportError, ExportImage, ExportLight, ExportMaterial, ExportMesh,
+    ExportScene, NodeTrack, QuantizedMesh, write_scene,
 };
 use crate::progress::{Progress, Silent};
 use crate::scene::item::{Item, ItemKind};
 use crate::scene::pose::Pose;
-use crate::scene::{Scene, SceneError};
+use crate::scene::{Compress, Scene, SceneError};
 
 pub use crate::export::encode::Encoding;
 use rayon::prelude::*;
@@ -72,6 +72,19 @@ pub struct BakeOptions {
     pub no_refine: bool,
 }
 
+/// With `[output] compress = "quantize"` the bake aims at this share of `output.tolerance`,
+/// leaving the rest to quantization: each mesh is then quantized where the bake's error plus
+/// the error quantizing adds stays within the whole tolerance. (On the 120-frame demo at 0.5
+/// texels, quantizing adds 0.086 texels: a bake at the full tolerance, 0.500, leaves no room.)
+pub const QUANTIZE_BAKE_SHARE: f64 = 0.8;
+
+/// `scene` with its tolerance cut to [`QUANTIZE_BAKE_SHARE`] of it, for the bake.
+fn quantize_share(scene: &Scene) -> Scene {
+    let mut s = scene.clone();
+    s.output.tolerance *= QUANTIZE_BAKE_SHARE;
+    s
+}
+
 /// What one baked item measured.
 #[derive(Clone, Debug)]
 pub struct ItemReport {
@@ -110,6 +123,8 @@ pub struct BakeReport {
     pub items: Vec<ItemReport>,
     /// Where the time went.
     pub timings: Timings,
+    /// What quantizing measured per mesh (`[output] compress = "quantize"`; else empty).
+    pub quantized: Vec<QuantizedMesh>,
 }
 
 /// Where a bake's time went (wall clock).
@@ -187,7 +202,21 @@ pub fn bake_scene_watched(
         pose: started.elapsed(),
         ..Timings::default()
     };
-    let (export, items) = build_export(scene, &poses, &file, options, progress, &mut timings);
+    let reduced;
+    let baked = match scene.output.compress {
+        Compress::Quantize => {
+            reduced = quantize_share(scene);
+            &reduced
+        }
+        Compress::None => scene,
+    };
+    let (mut export, items) = build_export(baked, &poses, &file, options, progress, &mut timings);
+    export.compression = match scene.output.compress {
+        Compress::None => Compression::None,
+        Compress::Quantize => Compression::Quantize {
+            tolerance: scene.output.tolerance,
+        },
+    };
     let stats = write_scene(&file, &export)?;
     timings.encode += stats.encode_time;
     timings.write = stats.write_time;
@@ -203,6 +232,7 @@ pub fn bake_scene_watched(
         bytes: stats.bytes,
         items,
         timings,
+        quantized: stats.quantized,
     })
 }
 
@@ -491,7 +521,9 @@ fn build_export(
     let times: Vec<f64> = poses.iter().map(|p| p.t).collect();
     let mut export = ExportScene::default();
     add_eye(&mut export, poses, &times);
-    add_projectors(&mut export, scene, poses, &times);
+    if scene.output.lights {
+        add_projectors(&mut export, scene, poses, &times);
+    }
     add_images(&mut export, scene);
     let items = scene.items();
     let surfaces = if scene.output.surfaces {
@@ -530,11 +562,22 @@ fn build_export(
         let baked = timed(&mut compute, || inputs.bake());
         sink.add(item, &baked);
     }
-    export.generator_extras =
-        Some(serde_json::json!({"slidecast": {"scene": scene.path.display().to_string()}}));
+    export.generator_extras = Some(asset_extras(scene, poses));
     timings.compute += compute;
     timings.encode += encode_started.elapsed().saturating_sub(compute);
     (export, reports)
+}
+
+/// The asset's extras: `{"slidecast": {"scene", "fps", "frames", "aspect"}}`, what a viewer needs
+/// to play the bake as it was made (the Blender add-on sets its scene from them); `aspect` is
+/// the eye's at frame 0.
+fn asset_extras(scene: &Scene, poses: &[Pose]) -> serde_json::Value {
+    serde_json::json!({"slidecast": {
+        "scene": scene.path.display().to_string(),
+        "fps": scene.output.fps,
+        "frames": scene.output.frames,
+        "aspect": poses[0].eye.aspect,
+    }})
 }
 
 /// The camera `eye` at the first pose, and its track when it moves.
@@ -561,7 +604,8 @@ fn add_eye(export: &mut ExportScene, poses: &[Pose], times: &[f64]) {
 }
 
 /// The spot light `projector:<name>` of each projector at the first pose, aimed at its slide's
-/// centre with a cone that covers the slide, and its track when it moves.
+/// centre with a cone that covers the slide, of the projector's `intensity`, and its track when
+/// it moves (none of it when `[output] lights = false`).
 fn add_projectors(export: &mut ExportScene, scene: &Scene, poses: &[Pose], times: &[f64]) {
     let pose = &poses[0];
     for (i, (def, p)) in scene.projectors.iter().zip(&pose.projectors).enumerate() {
@@ -572,7 +616,7 @@ fn add_projectors(export: &mut ExportScene, scene: &Scene, poses: &[Pose], times
             position: p.light,
             aim: p.frame.center,
             outer_cone_rad: (half_diagonal / p.frame.plane_distance(p.light)).atan(),
-            intensity: 500.0,
+            intensity: def.intensity,
         });
         let keys = poses
             .iter()

@@ -71,6 +71,8 @@ pub struct RawOutput {
     pub tolerance: Option<Num>,
     /// `surfaces`: whether to write the untextured screens and mirrors too.
     pub surfaces: Option<Spanned<bool>>,
+    pub lights: Option<Spanned<bool>>,
+    pub compress: Option<Spanned<String>>,
 }
 
 /// The `[eye]` table: a perspective observer.
@@ -120,6 +122,7 @@ pub struct RawProjector {
     pub light: Option<NumList>,
     /// `slide`: the `[[slide]]` name it throws.
     pub slide: Option<Spanned<String>>,
+    pub intensity: Option<Num>,
 }
 
 /// A surface's `transform = { translate, rotate, scale }`: a similarity, each part optional.
