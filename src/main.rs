@@ -95,6 +95,43 @@ impl Progress for Bar {
 struct Cli {
     #[command(subcommand)]
     command: Command,
+    /// The most memory a bake may need (e.g. 4G, 512M; K, M, G, T are powers of 1024): a
+    /// scene estimated to need more is refused before any work. Default: half the machine's
+    /// memory.
+    #[arg(long, global = true, value_name = "BYTES", value_parser = parse_bytes)]
+    max_memory: Option<u64>,
+}
+
+/// A size in bytes: a number with an optional K, M, G or T (powers of 1024), optionally
+/// followed by `B` or `iB`.
+fn parse_bytes(s: &str) -> Result<u64, String> {
+    let t = s.trim();
+    let t = t
+        .strip_suffix("iB")
+        .or_else(|| t.strip_suffix('B'))
+        .unwrap_or(t);
+    let (number, scale) = match t.char_indices().last() {
+        Some((i, c)) if c.is_ascii_alphabetic() => {
+            let power = match c.to_ascii_uppercase() {
+                'K' => 1,
+                'M' => 2,
+                'G' => 3,
+                'T' => 4,
+                _ => return Err(format!("`{s}`: unknown unit `{c}`; expected K, M, G or T")),
+            };
+            (&t[..i], 1024f64.powi(power))
+        }
+        _ => (t, 1.0),
+    };
+    let v: f64 = number
+        .trim()
+        .parse()
+        .map_err(|_| format!("`{s}` is not a size (e.g. 4G, 512M, 1000000)"))?;
+    let bytes = v * scale;
+    if !(bytes >= 1.0 && bytes < u64::MAX as f64) {
+        return Err(format!("`{s}`: expected a size of at least one byte"));
+    }
+    Ok(bytes as u64)
 }
 
 #[derive(Subcommand)]
@@ -390,6 +427,15 @@ fn render_command(
         RenderMode::Diff => ".diff",
     };
     let file = output.unwrap_or_else(|| render_output(scene_path.as_deref(), suffix));
+    if let Some(input) = scene.input_at(&file) {
+        eprintln!(
+            "error: {}: is {}, which the scene reads; writing the render there would replace \
+             that input; expected another output path",
+            file.display(),
+            input.display()
+        );
+        return ExitCode::from(2);
+    }
     if let Err(e) = write_png(&file, &rendered.image) {
         return fail(e);
     }
@@ -473,7 +519,25 @@ fn print_report(report: &BakeReport) {
     );
 }
 
+/// On SIGINT or SIGTERM: remove the temporaries being written (an existing output stays as it
+/// was) and exit with 128 + the signal's number (130, 143), as a shell reports a process the
+/// signal ended. The handler runs on a thread of its own (signal-hook's iterator), not in the
+/// signal's context, so it may take locks and remove files.
+fn exit_cleanly_on_signals() {
+    use signal_hook::consts::{SIGINT, SIGTERM};
+    let Ok(mut signals) = signal_hook::iterator::Signals::new([SIGINT, SIGTERM]) else {
+        return; // the default action (end the process) stays
+    };
+    std::thread::spawn(move || {
+        if let Some(signal) = signals.forever().next() {
+            slidecast::export::files::remove_temporaries_for_exit();
+            std::process::exit(128 + signal);
+        }
+    });
+}
+
 fn main() -> ExitCode {
+    exit_cleanly_on_signals();
     let cli = match Cli::try_parse() {
         Ok(cli) => cli,
         Err(e) => {
@@ -482,6 +546,9 @@ fn main() -> ExitCode {
             return ExitCode::from(code);
         }
     };
+    if let Some(bytes) = cli.max_memory {
+        slidecast::scene::budget::set_max_memory(bytes);
+    }
     match cli.command {
         Command::Batch {
             scenes,

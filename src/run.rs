@@ -151,6 +151,8 @@ pub fn bake_scene_watched(
             });
         }
     }
+    check_output_is_no_input(scene, &file, options.output.is_some())?;
+    scene.check_budget(crate::scene::budget::max_memory())?;
     let started = Instant::now();
     let poses = checked_poses(scene)?;
     let mut timings = Timings {
@@ -167,6 +169,23 @@ pub fn bake_scene_watched(
         items,
         timings,
     })
+}
+
+/// Bad input when writing `file` would replace a file the scene reads ([`Scene::input_at`]);
+/// `from_flag`: the path came from `-o`, else from `output.file`.
+fn check_output_is_no_input(scene: &Scene, file: &Path, from_flag: bool) -> Result<(), BakeError> {
+    match scene.input_at(file) {
+        None => Ok(()),
+        Some(input) => Err(BakeError::Output {
+            path: file.to_path_buf(),
+            message: format!(
+                "the output ({}) is {}, which the scene reads; writing it would replace that \
+                 input; expected another output path",
+                if from_flag { "-o" } else { "`output.file`" },
+                input.display()
+            ),
+        }),
+    }
 }
 
 /// The bake input of projection `index` of `scene` at `pose`.
@@ -638,16 +657,17 @@ pub fn load(path: Option<&Path>) -> Result<Scene, SceneError> {
 }
 
 /// The document a bake of `scene` would write, without writing it (for `slidecast render` and
-/// the sweep): the same checks as [`bake_scene`], every frame posed, `build_export`'s meshes.
+/// the sweep): the same checks as [`bake_scene`] (the memory budget, `scene::budget`, too),
+/// every frame posed, `build_export`'s meshes.
 pub fn build_export_for(scene: &Scene, options: &BakeOptions) -> Result<ExportScene, BakeError> {
+    scene.check_budget(crate::scene::budget::max_memory())?;
     let poses = checked_poses(scene)?;
     Ok(build_export(scene, &poses, options, &Silent, &mut Timings::default()).0)
 }
 
-/// Every frame's pose, after checking that no two items share a node
-/// ([`Scene::check_unique_nodes`]) and that every expression is finite at every frame.
+/// Every frame's pose, after checking that every expression is finite at every frame (that no
+/// two items share a node is checked when the scene is loaded, [`Scene::check_unique_nodes`]).
 fn checked_poses(scene: &Scene) -> Result<Vec<Pose>, BakeError> {
-    scene.check_unique_nodes()?;
     scene.check_frames()?;
     Ok((0..scene.output.frames)
         .into_par_iter()

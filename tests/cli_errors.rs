@@ -308,6 +308,22 @@ fn zero_frames_and_non_positive_fps_are_named_with_their_line() {
             &["output.fps", "expected a positive number"],
         );
     }
+    // Positive but beyond what float32 keys can tell apart (issue 14 item 4): refused at load
+    // with the key, not found when the keys are written.
+    for fps in ["1e300", "1e-300", "1e6", "0.0001"] {
+        assert_bad(
+            &with(head, &format!("{head}\nframes = 10\nfps = {fps}")),
+            4,
+            &["output.fps", "from 0.001 to 100000"],
+        );
+    }
+    for fps in ["0.001", "100000"] {
+        let o = bake(
+            &with(head, &format!("{head}\nframes = 2\nfps = {fps}")),
+            &["-o", "fresh.glb"],
+        );
+        assert_eq!(o.code, 0, "fps = {fps}: {}", o.stderr);
+    }
 }
 
 #[test]

@@ -11,7 +11,7 @@
 //! - a moving eye or lamp: a [`NodeTrack`] of look-at keys, written as node translation and
 //!   rotation.
 //!
-//! [`write_scene`] writes `.glb` (one file) or `.gltf` (JSON, `<stem>.bin` and the images beside
+//! [`write_scene`] writes `.glb` (one file) or `.gltf` (JSON, `<stem>.<tag>.bin` and the images beside
 //! it), atomically. Everything is converted to glTF's Y-up frame here, and only here:
 //! a world point (x, y, z) becomes (x, z, -y), and numbers become `f32`.
 //! [`encode`] chooses, per item, how its frames become meshes and tracks (a still, morph targets
@@ -26,7 +26,7 @@ use std::path::PathBuf;
 
 use glam::{DVec2, DVec3};
 
-pub use gltf::{Format, write_scene};
+pub use gltf::{Format, write_scene, write_scene_with};
 
 /// An encoded picture (a slide's image) to embed or write beside the glTF.
 #[derive(Clone, Debug)]

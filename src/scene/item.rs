@@ -15,7 +15,8 @@
 //! then the reflections, then the illusions, each in file order. Node names join scene names with
 //! `:`, so two items can be written as one node (two tables with the same projector and surface,
 //! or projector `a:b` on surface `c` and projector `a` on surface `b:c`);
-//! [`Scene::check_unique_nodes`] finds that before anything is baked.
+//! [`Scene::check_unique_nodes`] finds that when the scene is loaded (`scene::check`), before
+//! anything is baked.
 
 use super::{Scene, SceneError, SlideDef};
 
@@ -296,7 +297,12 @@ mod tests {
     /// A scene with a lamp `lamp` on slide `card`, a picture `poster`, surfaces `sheet` (a
     /// graph, whose height is `z`) and `ball`, an eye at `eye`, and the tables `tables`.
     fn scene(z: &str, eye: &str, tables: &str) -> Scene {
-        let text = format!(
+        try_scene(z, eye, tables).unwrap()
+    }
+
+    /// The text of [`scene`].
+    fn scene_text(z: &str, eye: &str, tables: &str) -> String {
+        format!(
             r#"
 [output]
 frames = 4
@@ -329,8 +335,13 @@ center = [0, 0, 3]
 radius = 1
 {tables}
 "#
-        );
-        parse_scene(&text, Path::new("t.toml"), Path::new(".")).unwrap()
+        )
+    }
+
+    /// [`scene`], or why it does not load.
+    fn try_scene(z: &str, eye: &str, tables: &str) -> Result<Scene, SceneError> {
+        let text = scene_text(z, eye, tables);
+        parse_scene(&text, Path::new("t.toml"), Path::new("."))
     }
 
     const ALL: &str = r#"
@@ -463,8 +474,9 @@ projection = 0
     #[test]
     fn two_tables_written_as_one_node_are_bad_input_naming_both() {
         let twice = "[[projection]]\nprojector = \"lamp\"\nsurface = \"sheet\"\n";
-        let s = scene("0", "[10, -10, 5]", &format!("{twice}{twice}"));
-        let e = s.check_unique_nodes().unwrap_err().to_string();
+        let e = try_scene("0", "[10, -10, 5]", &format!("{twice}{twice}"))
+            .unwrap_err()
+            .to_string();
         assert!(
             e.contains("projection[1]")
                 && e.contains("projection[0]")
@@ -472,8 +484,16 @@ projection = 0
             "{e}"
         );
         // both lines: the second table's first, the first table's in the message
-        let first = s.projections[0].line;
-        let second = s.projections[1].line;
+        let text = scene_text("0", "[10, -10, 5]", &format!("{twice}{twice}"));
+        let header = |k: usize| {
+            text.lines()
+                .enumerate()
+                .filter(|(_, l)| *l == "[[projection]]")
+                .nth(k)
+                .map(|(i, _)| i + 1)
+                .unwrap()
+        };
+        let (first, second) = (header(0), header(1));
         assert!(first < second, "{first} {second}");
         assert!(
             e.starts_with(&format!("t.toml:{second}:")) && e.contains(&format!("(line {first})")),
@@ -516,10 +536,10 @@ surface = "c"
 projector = "a"
 surface = "b:c"
 "#;
-        let s = parse_scene(text, Path::new("t.toml"), Path::new(".")).unwrap();
-        let names: Vec<String> = s.items().iter().map(|i| i.node_name().to_owned()).collect();
-        assert_eq!(names, ["projection:a:b:c", "projection:a:b:c"]);
-        let e = s.check_unique_nodes().unwrap_err().to_string();
+        // both items would be written as "projection:a:b:c"
+        let e = parse_scene(text, Path::new("t.toml"), Path::new("."))
+            .unwrap_err()
+            .to_string();
         assert!(
             e.contains("projection[1]")
                 && e.contains("projection[0]")

@@ -5,8 +5,10 @@
 //! compiled and every constant range checked, so that a bake never meets bad input. A [`Scene`] at
 //! time `t` is a [`pose::Pose`]: all expressions evaluated, frames built, surfaces placed.
 
+pub mod budget;
 pub mod check;
 pub mod image;
+pub mod inputs;
 pub mod item;
 pub mod pose;
 pub mod raw;
@@ -37,6 +39,9 @@ pub struct Scene {
     pub projections: Vec<ProjectionDef>,
     pub illusions: Vec<IllusionDef>,
     pub reflections: Vec<ReflectionDef>,
+    /// The slide image files read (those of slides with an `image`), in file order; with the
+    /// scene file and the mesh files, what [`Scene::input_files`] lists.
+    pub image_files: Vec<PathBuf>,
 }
 
 /// `[output]`.
@@ -45,6 +50,8 @@ pub struct Output {
     /// Where the glTF goes (`.glb` or `.gltf`).
     pub file: PathBuf,
     pub frames: u32,
+    /// The line of `output.frames` (0: not set, one frame).
+    pub frames_line: usize,
     pub fps: f64,
     /// Largest texture error to aim for, in texels of the slide image.
     pub tolerance: f64,
@@ -261,6 +268,8 @@ impl Scene {
 }
 
 impl Scalar {
+    /// A constant for `key`: a key's default when the file does not set it, so its line is 0,
+    /// which messages show as "not set in the file: its default value".
     pub fn constant(value: f64, key: &str) -> Scalar {
         Scalar {
             expr: Expr::constant(value),

@@ -174,7 +174,19 @@ impl Scene {
             return Err(at.err(
                 self.eye.up.line,
                 "eye.up",
-                "is parallel to the viewing direction; expected a direction across it",
+                format!(
+                    "is ({}, {}, {}), parallel to the viewing direction from ({}, {}, {}) to \
+                     ({}, {}, {}); expected a direction across it",
+                    up.x,
+                    up.y,
+                    up.z,
+                    position.x,
+                    position.y,
+                    position.z,
+                    target.x,
+                    target.y,
+                    target.z
+                ),
             ));
         }
         let eye = EyePose {
@@ -345,7 +357,10 @@ impl Scene {
             None => Similarity::IDENTITY,
         };
         let local: Box<dyn LocalSurface> = match &s.kind {
-            SurfaceKind::Graph { z, x, y } => Box::new(Graph::new(z, at.t, *x, *y, s.resolution)),
+            SurfaceKind::Graph { z, x, y } => Box::new(
+                Graph::try_new(z, at.t, *x, *y, s.resolution)
+                    .map_err(|e| out_of_memory(at, s, e))?,
+            ),
             SurfaceKind::Parametric { xyz, u, v } => Box::new(Parametric::new(
                 [&xyz[0], &xyz[1], &xyz[2]],
                 at.t,
@@ -393,17 +408,32 @@ impl Scene {
                         c[k][i] = at.scalar(&coeffs[i])?;
                     }
                 }
-                Box::new(QuarticGraph::new(
-                    c[0],
-                    c[1],
-                    at.scalar(d)?,
-                    *x,
-                    *y,
-                    s.resolution,
-                ))
+                Box::new(
+                    QuarticGraph::try_new(c[0], c[1], at.scalar(d)?, *x, *y, s.resolution)
+                        .map_err(|e| out_of_memory(at, s, e))?,
+                )
             }
             SurfaceKind::Mesh { mesh, .. } => Box::new(MeshSurface::new((**mesh).clone())),
         };
         Ok(PosedSurface::new(s.name.clone(), local, transform))
     }
+}
+
+/// The error when memory for surface `s`'s height bounds (sized by its `resolution`) cannot be
+/// had: an allocation that fails is an error, never an abort.
+fn out_of_memory(at: &At, s: &SurfaceDef, e: std::collections::TryReserveError) -> SceneError {
+    let (_, bytes) = crate::surface::heightfield::HeightBounds::estimated_bytes(
+        s.resolution,
+        crate::surface::HEIGHT_SAMPLES_PER_CELL,
+    );
+    at.err(
+        s.line,
+        &format!("surface \"{}\".resolution", s.name),
+        format!(
+            "{:?}: the height bounds need {} and the memory cannot be had ({e}); expected a \
+             smaller resolution",
+            s.resolution,
+            crate::scene::budget::human_bytes(bytes)
+        ),
+    )
 }

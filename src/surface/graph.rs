@@ -14,6 +14,8 @@
 //! ray ([`super::heightfield`] has the method and its limits). The hit's normal comes from the
 //! gradient Newton computed last, so no further evaluation is needed.
 
+use std::collections::TryReserveError;
+
 use glam::{DVec2, DVec3};
 
 use super::heightfield::HeightBounds;
@@ -48,13 +50,27 @@ impl Graph {
     /// `f` takes the variables `x, y, t` in that order. The height range is sampled on a grid
     /// [`HEIGHT_SAMPLES_PER_CELL`] times finer than `resolution`.
     pub fn new(f: &Expr, t: f64, x: [f64; 2], y: [f64; 2], resolution: [u32; 2]) -> Graph {
+        Self::try_new(f, t, x, y, resolution)
+            .unwrap_or_else(|e| panic!("a graph of {resolution:?} cells: {e}"))
+    }
+
+    /// [`Graph::new`], or the failure to allocate its height bounds (whose size comes from
+    /// `resolution`, [`HeightBounds::estimated_bytes`]).
+    pub fn try_new(
+        f: &Expr,
+        t: f64,
+        x: [f64; 2],
+        y: [f64; 2],
+        resolution: [u32; 2],
+    ) -> Result<Graph, TryReserveError> {
         let with_gradient = ExprSet::with_derivatives(f, &[0, 1]);
-        let cells = HeightBounds::build(x, y, resolution, HEIGHT_SAMPLES_PER_CELL, |px, py| {
-            let mut o = [0.0; 3];
-            with_gradient.eval_into(&[px, py, t], &mut o);
-            o
-        });
-        Graph {
+        let cells =
+            HeightBounds::try_build(x, y, resolution, HEIGHT_SAMPLES_PER_CELL, |px, py| {
+                let mut o = [0.0; 3];
+                with_gradient.eval_into(&[px, py, t], &mut o);
+                o
+            })?;
+        Ok(Graph {
             f: f.clone(),
             slopes: [f.derivative(0), f.derivative(1)],
             with_gradient,
@@ -62,7 +78,7 @@ impl Graph {
             x,
             y,
             cells,
-        }
+        })
     }
 
     #[inline]
@@ -265,18 +281,32 @@ impl QuarticGraph {
         y: [f64; 2],
         resolution: [u32; 2],
     ) -> QuarticGraph {
-        let cells = HeightBounds::build(x, y, resolution, HEIGHT_SAMPLES_PER_CELL, |px, py| {
-            let ((hx, dx), (hy, dy)) = (poly4(&cx, px), poly4(&cy, py));
-            [hx + hy + d, dx, dy]
-        });
-        QuarticGraph {
+        Self::try_new(cx, cy, d, x, y, resolution)
+            .unwrap_or_else(|e| panic!("a quartic of {resolution:?} cells: {e}"))
+    }
+
+    /// [`QuarticGraph::new`], or the failure to allocate its height bounds.
+    pub fn try_new(
+        cx: [f64; 4],
+        cy: [f64; 4],
+        d: f64,
+        x: [f64; 2],
+        y: [f64; 2],
+        resolution: [u32; 2],
+    ) -> Result<QuarticGraph, TryReserveError> {
+        let cells =
+            HeightBounds::try_build(x, y, resolution, HEIGHT_SAMPLES_PER_CELL, |px, py| {
+                let ((hx, dx), (hy, dy)) = (poly4(&cx, px), poly4(&cy, py));
+                [hx + hy + d, dx, dy]
+            })?;
+        Ok(QuarticGraph {
             cx,
             cy,
             d,
             x,
             y,
             cells,
-        }
+        })
     }
 
     #[inline]

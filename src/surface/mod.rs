@@ -22,7 +22,7 @@ mod parametric;
 pub mod single_hit;
 
 pub use analytic::{BoxSurface, PlaneSurface, Sphere, Torus};
-pub use graph::{Graph, QuarticGraph};
+pub use graph::{Graph, HEIGHT_SAMPLES_PER_CELL, QuarticGraph};
 pub use implicit::IntersectMethod;
 pub use mesh::MeshSurface;
 pub use parametric::Parametric;

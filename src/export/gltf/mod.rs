@@ -73,7 +73,8 @@ pub const LOOK_AT_MIN_RELATIVE_DISTANCE: f64 = 1e-12;
 pub enum Format {
     /// `.glb`: one binary file, buffer and images in its BIN chunk.
     Glb,
-    /// `.gltf`: JSON, with `<stem>.bin` and `<stem>_<image>.png|jpg` beside it.
+    /// `.gltf`: JSON, with `<stem>.<tag>.bin` and `<stem>_<image>.<tag>.png|jpg` beside it (the
+    /// tag names the content, see [`files::resource_name`]).
     Gltf,
 }
 
@@ -126,6 +127,19 @@ pub fn try_look_at(eye: DVec3, target: DVec3, up: DVec3) -> Option<DQuat> {
 /// [`files`]). The parent directory is created if missing. Input errors are found before any
 /// file is touched.
 pub fn write_scene(path: &Path, scene: &ExportScene) -> Result<WriteStats, ExportError> {
+    write_scene_with(path, scene, &mut |_| Ok(()))
+}
+
+/// [`write_scene`], calling `before_rename(dest)` before each file's rename (see
+/// [`Staging::commit_with`]; the tests fail the commit at each rename with it). A `.gltf`'s
+/// resources are renamed first, under names taken from their content, the `.gltf` last, and
+/// the old `.gltf`'s resources that the new one does not name are removed after (the module doc
+/// of [`files`]).
+pub fn write_scene_with(
+    path: &Path,
+    scene: &ExportScene,
+    before_rename: &mut dyn FnMut(&Path) -> std::io::Result<()>,
+) -> Result<WriteStats, ExportError> {
     let format = Format::from_path(path)?;
     let stem = path
         .file_stem()
@@ -159,7 +173,13 @@ pub fn write_scene(path: &Path, scene: &ExportScene) -> Result<WriteStats, Expor
         }
     };
     staging.stage(path, &main_bytes)?;
-    staging.commit()?;
+    let old = match format {
+        Format::Glb => Vec::new(),
+        Format::Gltf => files::old_resources(path),
+    };
+    staging.commit_with(before_rename)?;
+    let new: Vec<PathBuf> = aux.iter().map(|(p, _)| p.clone()).collect();
+    files::remove_stale(&old, &new);
     stats.encode_time = encoded - started;
     stats.write_time = encoded.elapsed();
     stats.files.push(path.to_path_buf());
@@ -267,7 +287,7 @@ fn check_unique_names(scene: &ExportScene) -> Result<(), ExportError> {
     Ok(())
 }
 
-/// The last phase: the buffer (padded to 4 bytes; a `.gltf`'s named `<stem>.bin`), the scene
+/// The last phase: the buffer (padded to 4 bytes; a `.gltf`'s named `<stem>.<tag>.bin`), the scene
 /// holding every node, the asset; returns the root, the buffer's bytes and the `.bin` file name.
 fn finish(
     b: Builder,
@@ -282,7 +302,7 @@ fn finish(
         ..
     } = b;
     files::pad4(&mut bin, 0);
-    let bin_file = format!("{stem}.bin");
+    let bin_file = files::resource_name(stem, &bin, "bin");
     if !bin.is_empty() {
         root.push(json::Buffer {
             byte_length: USize64::from(bin.len()),

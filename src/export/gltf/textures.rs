@@ -46,7 +46,8 @@ fn check_image(img: &ExportImage) -> Result<&'static str, ExportError> {
 /// Adds the image, texture (and, with the first, the sampler) of every image the `prepared`
 /// meshes use, in the order the meshes first use them. Returns the textures and, for
 /// [`Format::Gltf`], the `(file name, image index)` of each image to write beside the document
-/// (`<stem>_<image name>.<ext>`, numbered when two names sanitize alike).
+/// (`<stem>_<image name>.<content tag>.<ext>`, [`files::resource_name`]; two images of the same
+/// name and bytes share one file).
 pub(super) fn add_textures(
     b: &mut Builder,
     scene: &ExportScene,
@@ -85,14 +86,12 @@ pub(super) fn add_textures(
             ),
             Format::Gltf => {
                 let base = format!("{stem}_{}", files::sanitize(&img.name));
-                let mut file = format!("{base}.{ext}");
-                let mut k = 2;
-                while !used_files.insert(file.clone()) {
-                    file = format!("{base}_{k}.{ext}");
-                    k += 1;
-                }
+                let file = files::resource_name(&base, &img.encoded, ext);
                 let uri = files::uri_encode(&file);
-                image_files.push((file, image));
+                // A name already used holds the same bytes (the name tags the content).
+                if used_files.insert(file.clone()) {
+                    image_files.push((file, image));
+                }
                 (None, None, Some(uri))
             }
         };

@@ -13,6 +13,7 @@
 //! - `tables`: `[output]`, `[eye]` and every table but `[[surface]]`;
 //! - `surface`: `[[surface]]`, its table of kinds and one check function per kind.
 
+mod quote;
 mod surface;
 mod tables;
 mod values;
@@ -39,7 +40,13 @@ pub enum SceneError {
         source: std::io::Error,
     },
     /// TOML syntax, a value of the wrong type, or an unknown key.
-    #[error("{path}:{line}:{column}: {message}")]
+    #[error(
+        "{}:{}:{}: {}",
+        path.display(),
+        line,
+        column,
+        quote::clip(message, quote::MESSAGE_CHARS)
+    )]
     Syntax {
         path: PathBuf,
         line: usize,
@@ -48,7 +55,7 @@ pub enum SceneError {
     },
     /// A value that is not allowed: out of range, a bad reference, an expression that does not
     /// parse, a missing required key, an unreadable image or mesh.
-    #[error("{path}:{line}: `{key}`: {message}")]
+    #[error("{}: {}", place(path, *line, key), quote::clip(message, quote::MESSAGE_CHARS))]
     Invalid {
         path: PathBuf,
         line: usize,
@@ -56,7 +63,13 @@ pub enum SceneError {
         message: String,
     },
     /// A time-varying value that is not allowed at some frame (non-finite, non-positive, ...).
-    #[error("{path}:{line}: `{key}` at frame {frame} (t = {t}): {message}")]
+    #[error(
+        "{} at frame {} (t = {}): {}",
+        place(path, *line, key),
+        frame,
+        t,
+        quote::clip(message, quote::MESSAGE_CHARS)
+    )]
     AtFrame {
         path: PathBuf,
         line: usize,
@@ -67,10 +80,30 @@ pub enum SceneError {
     },
 }
 
+/// Where a value is: `file:line: `key``, or, for a key the file does not set (line 0, see
+/// [`Scalar::constant`]), `file: `key` (not set in the file: its default value)`.
+fn place(path: &Path, line: usize, key: &str) -> String {
+    let key = quote::clip(key, quote::KEY_CHARS);
+    if line == 0 {
+        format!(
+            "{}: `{key}` (not set in the file: its default value)",
+            path.display()
+        )
+    } else {
+        format!("{}:{line}: `{key}`", path.display())
+    }
+}
+
 /// Resolutions above this per axis are refused (a 4096 x 4096 grid is 33 M triangles).
 pub const MAX_RESOLUTION: u32 = 4096;
 /// Frames above this are refused.
 pub const MAX_FRAMES: u32 = 100_000;
+/// `output.fps` below this is refused: with [`MAX_FRAMES`] frames the last key is then at most
+/// 1e8 s, where float32 keys are 8 s apart, well below the frames' 1000 s.
+pub const MIN_FPS: f64 = 1e-3;
+/// `output.fps` above this is refused: frames 1e-5 s apart, 80 float32 steps at t = 1 s, the
+/// clip's end at [`MAX_FRAMES`] frames; every frame then has a float32 key of its own.
+pub const MAX_FPS: f64 = 1e5;
 
 /// Reads and checks a scene file; relative paths in it are taken from its directory.
 pub fn load_scene(path: &Path) -> Result<Scene, SceneError> {
@@ -92,13 +125,14 @@ pub fn parse_scene(text: &str, path: &Path, base_dir: &Path) -> Result<Scene, Sc
     };
     let raw: RawScene = toml::from_str(text).map_err(|e| {
         let (line, column) = e.span().map(|s| cx.line_col(s.start)).unwrap_or((1, 1));
-        // serde names the key only for unknown fields; quote the line so a wrong type is found.
-        let source = text.lines().nth(line - 1).unwrap_or("").trim();
+        // serde names the key only for unknown fields; quote the line so a wrong type is found
+        // (a bounded part of it, around the column: a line may be 200 000 characters long).
+        let source = text.lines().nth(line - 1).unwrap_or("");
         let message = e.message().trim();
-        let message = if source.is_empty() || message.contains('`') {
+        let message = if source.trim().is_empty() || message.contains('`') {
             message.to_string()
         } else {
-            format!("{message}, in `{source}`")
+            format!("{message}, in {}", quote::quoted(source, column - 1))
         };
         SceneError::Syntax {
             path: path.to_path_buf(),
@@ -184,7 +218,7 @@ impl Ctx<'_> {
         if projections.is_empty() && illusions.is_empty() && reflections.is_empty() {
             return Err(self.err(1, "projection", "the scene bakes nothing; expected at least one [[projection]], [[illusion]] or [[reflection]]"));
         }
-        Ok(Scene {
+        let scene = Scene {
             path: self.path.to_path_buf(),
             output,
             eye,
@@ -194,7 +228,16 @@ impl Ctx<'_> {
             projections,
             illusions,
             reflections,
-        })
+            image_files: raw
+                .slide
+                .iter()
+                .filter_map(|s| s.get_ref().image.as_ref())
+                .map(|p| self.base.join(p.get_ref()))
+                .collect(),
+        };
+        // Two items written as one node are refused here, at load, before any work.
+        scene.check_unique_nodes()?;
+        Ok(scene)
     }
 
     /// Checks a table's rows in order with `check(row, index)`; the first error stops.

@@ -43,8 +43,9 @@ impl Ctx<'_> {
             }
             None => 1,
         };
+        let frames_line = raw.frames.as_ref().map_or(0, |n| self.line(n));
         let fps = match &raw.fps {
-            Some(n) => self.positive_constant(n, "output.fps")?,
+            Some(n) => self.fps(n)?,
             None => 24.0,
         };
         let tolerance = match &raw.tolerance {
@@ -55,10 +56,28 @@ impl Ctx<'_> {
         Ok(Output {
             file,
             frames,
+            frames_line,
             fps,
             tolerance,
             surfaces,
         })
+    }
+
+    /// `output.fps`: from [`MIN_FPS`] to [`MAX_FPS`], so that every frame's time is a float32
+    /// key of its own (scene-format.md: keys at the float32 nearest `i / fps`).
+    fn fps(&self, n: &Num) -> R<f64> {
+        let v = self.positive_constant(n, "output.fps")?;
+        if !(MIN_FPS..=MAX_FPS).contains(&v) {
+            return Err(self.err(
+                self.line(n),
+                "output.fps",
+                format!(
+                    "is {v}; expected a number of frames per second from {MIN_FPS} to {MAX_FPS} \
+                     (beyond, the frames' times are not distinct float32 keys)"
+                ),
+            ));
+        }
+        Ok(v)
     }
 
     pub(super) fn eye(&self, e: Option<&Spanned<RawEye>>) -> R<EyeDef> {

@@ -6,6 +6,17 @@ use std::collections::HashMap;
 
 use super::*;
 
+/// What is wrong with expression `src`: a bounded quote around the place of the error
+/// ([`quote::quoted`]), the position and the parser's message.
+fn expr_message(src: &str, e: &crate::math::expr::ExprError) -> String {
+    format!(
+        "expression {}: at position {}: {}",
+        quote::quoted(src, e.position),
+        e.position,
+        quote::clip(&e.message, quote::QUOTE_CHARS)
+    )
+}
+
 impl Ctx<'_> {
     fn expr(&self, n: &Num, key: &str, vars: &[&str]) -> R<Expr> {
         let line = self.line(n);
@@ -13,16 +24,9 @@ impl Ctx<'_> {
             RawNumber::Int(i) => Ok(Expr::constant(*i as f64)),
             RawNumber::Float(f) if f.is_finite() => Ok(Expr::constant(*f)),
             RawNumber::Float(f) => Err(self.err(line, key, format!("{f} is not a finite number"))),
-            RawNumber::Expr(src) => Expr::parse(src, vars).map_err(|e| {
-                self.err(
-                    line,
-                    key,
-                    format!(
-                        "expression \"{src}\": at position {}: {}",
-                        e.position, e.message
-                    ),
-                )
-            }),
+            RawNumber::Expr(src) => {
+                Expr::parse(src, vars).map_err(|e| self.err(line, key, expr_message(src, &e)))
+            }
         }
     }
 
@@ -231,16 +235,9 @@ impl Ctx<'_> {
     pub(super) fn expr_value(&self, v: &Spanned<toml::Value>, key: &str, vars: &[&str]) -> R<Expr> {
         let line = self.line(v);
         match v.get_ref() {
-            toml::Value::String(src) => Expr::parse(src, vars).map_err(|e| {
-                self.err(
-                    line,
-                    key,
-                    format!(
-                        "expression \"{src}\": at position {}: {}",
-                        e.position, e.message
-                    ),
-                )
-            }),
+            toml::Value::String(src) => {
+                Expr::parse(src, vars).map_err(|e| self.err(line, key, expr_message(src, &e)))
+            }
             toml::Value::Integer(i) => Ok(Expr::constant(*i as f64)),
             toml::Value::Float(f) if f.is_finite() => Ok(Expr::constant(*f)),
             other => Err(self.err(
@@ -274,16 +271,8 @@ impl Ctx<'_> {
                 toml::Value::Integer(n) => *n as f64,
                 toml::Value::Float(f) if f.is_finite() => *f,
                 toml::Value::String(src) => {
-                    let e = Expr::parse(src, TIME).map_err(|e| {
-                        self.err(
-                            line,
-                            key,
-                            format!(
-                                "expression \"{src}\": at position {}: {}",
-                                e.position, e.message
-                            ),
-                        )
-                    })?;
+                    let e = Expr::parse(src, TIME)
+                        .map_err(|e| self.err(line, key, expr_message(src, &e)))?;
                     if e.depends_on(0) {
                         return Err(self.err(
                             line,

@@ -2,6 +2,8 @@
 //! estimate the curvature of each fine cell, bound each fine cell's residual by a band, stack
 //! the coarser levels on top, and move every plane's reference point to the domain's corner.
 
+use std::collections::TryReserveError;
+
 use glam::DVec2;
 
 use super::{Band, CELL_MARGIN_RELATIVE, HeightBounds, KAPPA_SAFETY, Level, MIP_FACTOR, Sample3};
@@ -11,21 +13,29 @@ impl HeightBounds {
     /// `cells` grid cells over `x` x `y`. A lattice square with a non-finite sample gets the
     /// range of its finite heights widened by their largest slope times its diagonal, and is
     /// searched by sampling.
-    pub fn build(
+    ///
+    /// The large vectors (the lattice, the curvatures, the fine bands, whose sizes come from
+    /// the scene's `resolution`) are reserved first: when memory for them cannot be had, the
+    /// error is returned before any work ([`HeightBounds::estimated_bytes`] says how much).
+    pub fn try_build(
         x: [f64; 2],
         y: [f64; 2],
         cells: [u32; 2],
         samples_per_cell: u32,
         height: impl Fn(f64, f64) -> Sample3,
-    ) -> HeightBounds {
+    ) -> Result<HeightBounds, TryReserveError> {
         let n = [cells[0].max(1) as usize, cells[1].max(1) as usize];
         let k = samples_per_cell.max(1) as usize;
         let nf = [n[0] * k, n[1] * k];
         let cell = DVec2::new((x[1] - x[0]) / n[0] as f64, (y[1] - y[0]) / n[1] as f64);
         let fine = cell / k as f64;
-        let lattice = Lattice::sample(x, y, nf, height);
+        let fine_cells = nf[0] * nf[1];
+        let samples = reserved((nf[0] + 1) * (nf[1] + 1))?;
+        let curv = reserved(fine_cells)?;
+        let bands = reserved(fine_cells)?;
+        let lattice = Lattice::sample(x, y, nf, height, samples);
         let margin = CELL_MARGIN_RELATIVE * (x[1] - x[0]).abs().max((y[1] - y[0]).abs());
-        let bands = lattice.fine_bands(&lattice.curvature(fine), fine, margin);
+        let bands = lattice.fine_bands(&lattice.curvature(fine, curv), fine, margin, bands);
         let mut levels = mip_levels(
             Level {
                 n: nf,
@@ -41,7 +51,7 @@ impl HeightBounds {
         let extent = cell * DVec2::new(n[0] as f64, n[1] as f64);
         let size = extent.extend(zhi - zlo).length();
         rebase_planes(&mut levels);
-        HeightBounds {
+        Ok(HeightBounds {
             origin,
             extent,
             levels,
@@ -51,8 +61,28 @@ impl HeightBounds {
             } else {
                 1.0
             },
-        }
+        })
     }
+
+    /// [`HeightBounds::try_build`] for sizes known to fit (the tests'); panics when memory
+    /// cannot be had.
+    pub fn build(
+        x: [f64; 2],
+        y: [f64; 2],
+        cells: [u32; 2],
+        samples_per_cell: u32,
+        height: impl Fn(f64, f64) -> Sample3,
+    ) -> HeightBounds {
+        Self::try_build(x, y, cells, samples_per_cell, height)
+            .unwrap_or_else(|e| panic!("height bounds of {cells:?} cells: {e}"))
+    }
+}
+
+/// An empty vector with room for `n` elements, or the allocation's failure.
+fn reserved<T>(n: usize) -> Result<Vec<T>, TryReserveError> {
+    let mut v = Vec::new();
+    v.try_reserve_exact(n)?;
+    Ok(v)
 }
 
 /// `[f, f_x, f_y]` at the `(nf[0] + 1) x (nf[1] + 1)` corners of the fine cells, row by row.
@@ -73,9 +103,9 @@ impl Lattice {
         y: [f64; 2],
         nf: [usize; 2],
         height: impl Fn(f64, f64) -> Sample3,
+        mut samples: Vec<Sample3>,
     ) -> Lattice {
         let (sx, sy) = (nf[0] + 1, nf[1] + 1);
-        let mut samples: Vec<Sample3> = Vec::with_capacity(sx * sy);
         for j in 0..sy {
             for i in 0..sx {
                 let px = x[0] + (x[1] - x[0]) * i as f64 / (sx - 1) as f64;
@@ -95,10 +125,11 @@ impl Lattice {
 
     /// The largest gradient difference quotient between the corners of each fine cell (`fine`
     /// its sides), row by row; infinite where a corner is not finite.
-    fn curvature(&self, fine: DVec2) -> Vec<f64> {
+    /// `curv` is empty, with room for them.
+    fn curvature(&self, fine: DVec2, mut curv: Vec<f64>) -> Vec<f64> {
         let nf = self.nf;
         let diag = fine.length();
-        let mut curv = vec![0.0f64; nf[0] * nf[1]];
+        curv.resize(nf[0] * nf[1], 0.0);
         for j in 0..nf[1] {
             for i in 0..nf[0] {
                 let c = self.corners(i, j);
@@ -121,10 +152,16 @@ impl Lattice {
 
     /// The band of every fine cell, row by row, with its Hessian bound `kappa` taken from the
     /// curvature `curv` of the cell and its eight neighbours, times [`KAPPA_SAFETY`].
-    fn fine_bands(&self, curv: &[f64], fine: DVec2, margin: f64) -> Vec<Band> {
+    /// `bands` is empty, with room for them.
+    fn fine_bands(
+        &self,
+        curv: &[f64],
+        fine: DVec2,
+        margin: f64,
+        mut bands: Vec<Band>,
+    ) -> Vec<Band> {
         let nf = self.nf;
         let diag = fine.length();
-        let mut bands = Vec::with_capacity(nf[0] * nf[1]);
         for j in 0..nf[1] {
             for i in 0..nf[0] {
                 let c = self.corners(i, j);
