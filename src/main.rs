@@ -488,10 +488,9 @@ fn print_report(report: &BakeReport) {
             s.rounds,
             s.rays,
             s.missed_rays,
-            if s.unconverged > 0 {
-                format!(", {} triangles unconverged", s.unconverged)
-            } else {
-                String::new()
+            match s.stop_reason() {
+                Some(why) => format!(", {} triangles unconverged ({why})", s.unconverged),
+                None => String::new(),
             },
             if s.error_fallbacks > 0 {
                 format!(", {} error samples fell back", s.error_fallbacks)

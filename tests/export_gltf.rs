@@ -794,10 +794,11 @@ fn external_edge_cases_validate() {
     }];
     let (big_path, stats) = write(dir.path(), "big.gltf", &big);
     assert!(
-        stats
-            .files
-            .iter()
-            .any(|f| f.ends_with("big_slide__sky.jpg")),
+        stats.files.iter().any(|f| {
+            // `<stem>_<image>.<content tag>.jpg` (files.rs, resource_name)
+            let name = f.file_name().unwrap().to_string_lossy();
+            name.starts_with("big_slide__sky.") && name.ends_with(".jpg")
+        }),
         "{:?}",
         stats.files
     );

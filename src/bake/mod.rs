@@ -68,6 +68,31 @@ pub struct BakeStats {
     pub p3p_fallbacks: u64,
 }
 
+impl BakeStats {
+    /// Why refinement left triangles above the tolerance, when it did: the limit it stopped at
+    /// ([`refine::RefineLimits::DEFAULT`]: its rounds, its working triangles, or the smallest
+    /// edge it splits). `None` when every triangle converged.
+    pub fn stop_reason(&self) -> Option<String> {
+        if self.unconverged == 0 {
+            return None;
+        }
+        let l = refine::RefineLimits::DEFAULT;
+        Some(if self.rounds >= l.max_rounds {
+            format!("refinement stopped at its limit of {} rounds", l.max_rounds)
+        } else if self.triangles >= l.max_triangles {
+            format!(
+                "refinement stopped at its limit of {} working triangles",
+                l.max_triangles
+            )
+        } else {
+            format!(
+                "refinement does not split edges shorter than {} texels",
+                l.min_edge_texels
+            )
+        })
+    }
+}
+
 /// `g = brightness + |l . n| (1 - brightness)`, the thesis's shading, with `l` the unit
 /// direction to the lamp.
 pub fn shade(brightness: f64, light: DVec3, at: &SurfacePoint) -> f64 {

@@ -115,7 +115,8 @@ pub fn human_bytes(n: u64) -> String {
         _ if n >= 1e12 => format!("{:.1} TB", n / 1e12),
         _ if n >= 1e9 => format!("{:.2} GB", n / 1e9),
         _ if n >= 1e6 => format!("{:.0} MB", n / 1e6),
-        _ => format!("{:.0} kB", n / 1e3),
+        _ if n >= 1e3 => format!("{:.0} kB", n / 1e3),
+        _ => format!("{n} bytes"),
     }
 }
 
@@ -273,15 +274,15 @@ impl Scene {
             line: largest.line,
             key: largest.key.clone(),
             message: format!(
-                "the bake would need at least {} of memory ({}), above the budget of {} \
-                 ({}; --max-memory sets another); expected a smaller value",
+                "the bake would need at least {} of memory ({}), above the budget of {} ({}); \
+                 expected a smaller value",
                 human_bytes(total),
                 listed.join(", "),
                 human_bytes(budget),
                 if MAX_MEMORY.load(Ordering::Relaxed) == 0 {
-                    "half the machine's memory"
+                    "half the machine's memory; --max-memory sets another"
                 } else {
-                    "--max-memory"
+                    "set by --max-memory"
                 }
             ),
         })

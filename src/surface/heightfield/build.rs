@@ -360,3 +360,23 @@ fn fallback_band(c: &[Sample3; 4], diag: f64, margin: f64) -> Band {
         kappa: f64::INFINITY,
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_estimate_is_the_bands_built() {
+        for (cells, k) in [([8, 6], 4), ([1, 1], 1), ([64, 3], 4), ([37, 90], 2)] {
+            let h = HeightBounds::build([0.0, 1.0], [0.0, 2.0], cells, k, |x, y| [x * y, y, x]);
+            let built: u64 = h
+                .levels
+                .iter()
+                .map(|l| (l.bands.len() * std::mem::size_of::<Band>()) as u64)
+                .sum();
+            let (kept, peak) = HeightBounds::estimated_bytes(cells, k);
+            assert_eq!(kept, built, "{cells:?} x {k}");
+            assert!(peak >= kept);
+        }
+    }
+}

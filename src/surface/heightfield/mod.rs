@@ -140,17 +140,24 @@ impl HeightBounds {
     /// The bytes [`HeightBounds::build`] allocates for `cells` with `samples_per_cell`:
     /// `(kept, peak)`, what the built bounds keep (the bands of every level) and the most held
     /// at once while building (the lattice's samples and curvatures beside the fine bands).
-    /// Exact for the vectors' contents (capacity as allocated), without the allocator's own
-    /// overhead; saturating, so a resolution too large for memory gives a huge count, not an
+    /// Exact for the vectors' contents, without the allocator's own overhead; saturating, so a resolution too large for memory gives a huge count, not an
     /// overflow. A budget check uses it before building.
     pub fn estimated_bytes(cells: [u32; 2], samples_per_cell: u32) -> (u64, u64) {
         let k = samples_per_cell.max(1) as u64;
         let nf = [cells[0].max(1) as u64 * k, cells[1].max(1) as u64 * k];
         let fine = nf[0].saturating_mul(nf[1]);
         let band = std::mem::size_of::<Band>() as u64;
-        // every level above the fine one has at most 1 / k^2, then 1 / MIP_FACTOR^2, of the
-        // cells of the one below (rounded up per axis): at most a third more in all
-        let kept = fine.saturating_mul(band).saturating_mul(4) / 3 + band;
+        // the levels as `build` stacks them: k x k fine cells, then MIP_FACTOR x MIP_FACTOR
+        let (mut cells_kept, mut n, mut factor) = (fine, nf, k);
+        loop {
+            let up = [n[0].div_ceil(factor), n[1].div_ceil(factor)];
+            cells_kept = cells_kept.saturating_add(up[0].saturating_mul(up[1]));
+            if up == [1, 1] {
+                break;
+            }
+            (n, factor) = (up, MIP_FACTOR as u64);
+        }
+        let kept = cells_kept.saturating_mul(band);
         let samples = (nf[0] + 1).saturating_mul(nf[1] + 1);
         let lattice = samples.saturating_mul(std::mem::size_of::<Sample3>() as u64);
         let curvature = fine.saturating_mul(8);
