@@ -11,7 +11,8 @@
 //! to the origin, `0.6 x 0.6`, `1024 x 1024` texels, so its footprint (about `1.8 x 1.8`) covers
 //! about 80 % of the grid. The eye for the error measure is at `(2, -3, 2.5)`.
 //!
-//! Timed (median of `RUNS`, default 5, interleaved so machine noise hits every line alike):
+//! Timed (median of `RUNS`, default 5, interleaved so machine noise hits every line alike; wall
+//! time, and for the bakes also the process's CPU time, which a loaded machine disturbs less):
 //! the whole `bake_projection` (method surface, tolerance 0.5 texels, refinement on) with shadows
 //! off and on; and, to split it, the pieces a bake is made of, timed on their own with public
 //! API: the tessellation copy, one shadow ray per vertex, and the error probe on every triangle.
@@ -99,6 +100,27 @@ fn input(surface: &PosedSurface, shadows: bool) -> ProjectionInput<'_> {
     }
 }
 
+/// CPU seconds (user + system) the whole process has used, from `/proc/self/stat` (Linux; its
+/// clock ticks are 1/100 s on every Linux ABI); `NaN` elsewhere.
+fn cpu_seconds() -> f64 {
+    let Ok(stat) = std::fs::read_to_string("/proc/self/stat") else {
+        return f64::NAN;
+    };
+    // fields after the command name in parentheses: state is field 3, utime 14, stime 15
+    let after = stat.rsplit_once(')').map_or("", |(_, rest)| rest);
+    let f: Vec<f64> = after
+        .split_whitespace()
+        .skip(11)
+        .take(2)
+        .filter_map(|x| x.parse().ok())
+        .collect();
+    if f.len() == 2 {
+        (f[0] + f[1]) / 100.0
+    } else {
+        f64::NAN
+    }
+}
+
 fn median(mut v: Vec<f64>) -> f64 {
     v.sort_by(f64::total_cmp);
     let n = v.len();
@@ -158,6 +180,8 @@ fn main() {
 
     let mut t_off = Vec::new();
     let mut t_on = Vec::new();
+    let mut cpu_off = Vec::new();
+    let mut cpu_on = Vec::new();
     let mut t_tess = Vec::new();
     let mut t_rays = Vec::new();
     let mut t_probe = Vec::new();
@@ -169,13 +193,15 @@ fn main() {
         let order: [u8; 2] = if run % 2 == 0 { [0, 1] } else { [1, 0] };
         let mut baked: [Option<BakedMesh>; 2] = [None, None];
         for k in order {
-            let t = Instant::now();
+            let (t, c) = (Instant::now(), cpu_seconds());
             let b = bake_projection(if k == 0 { &off } else { &on });
-            let s = t.elapsed().as_secs_f64();
+            let (s, c) = (t.elapsed().as_secs_f64(), cpu_seconds() - c);
             if k == 0 {
-                t_off.push(s)
+                t_off.push(s);
+                cpu_off.push(c);
             } else {
-                t_on.push(s)
+                t_on.push(s);
+                cpu_on.push(c);
             }
             baked[k as usize] = Some(b);
         }
@@ -254,11 +280,20 @@ fn main() {
         println!("| {name} | {m:.3} | {:.3} |", nv as f64 / m / 1e6);
     };
     row("bake_projection, surface, shadows off", &t_off);
+    row(
+        "bake_projection, surface, shadows off: CPU s (user + sys)",
+        &cpu_off,
+    );
     row("bake_projection, surface, shadows on", &t_on);
+    row(
+        "bake_projection, surface, shadows on: CPU s (user + sys)",
+        &cpu_on,
+    );
     row("  part: tessellate (copy of the mesh)", &t_tess);
     row("  part: one shadow ray per vertex (BVH)", &t_rays);
     row("  part: error probe, 7 samples x every triangle", &t_probe);
     row("  part: summarize (sort) 7 x 2M error samples", &t_sort);
     println!("all runs, s: off {t_off:.3?}");
     println!("all runs, s: on  {t_on:.3?}");
+    println!("all runs, CPU s: off {cpu_off:.2?}, on {cpu_on:.2?}");
 }

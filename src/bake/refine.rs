@@ -163,25 +163,36 @@ pub fn refine<W: Refinable>(
     let limits = *work.limits();
     let mut roots: Vec<u32> = (0..triangles.len() as u32).collect();
     let mut tris = triangles;
-    let mut kept: Vec<Option<W::Measured>> = (0..tris.len()).map(|_| None).collect();
+    // One slot per triangle, measured in place: a round allocates no second list of results.
+    let mut measured: Vec<Option<W::Measured>> = (0..tris.len()).map(|_| None).collect();
     loop {
         work.prepare(&tris, stats);
         let may_split =
             enabled && stats.rounds < limits.max_rounds && tris.len() < limits.max_triangles;
-        let measured = measure_new(&*work, &tris, &roots, kept, may_split);
+        measure_new(&*work, &tris, &roots, &mut measured, may_split);
         progress.round(stats.rounds, tris.len());
         let marked: Vec<bool> = tris
             .iter()
             .zip(&measured)
-            .map(|(t, m)| work.marked(*t, m))
+            .map(|(t, m)| work.marked(*t, measured_now(m)))
             .collect();
         if !may_split || !marked.iter().any(|m| *m) {
-            stats.unconverged = measured.iter().filter(|m| work.above_tolerance(m)).count();
-            let measured = measured
-                .into_par_iter()
+            stats.unconverged = measured
+                .iter()
+                .filter(|m| work.above_tolerance(measured_now(m)))
+                .count();
+            measured
+                .par_iter_mut()
                 .zip(&tris)
                 .zip(&roots)
-                .map(|((m, t), &root)| work.complete(*t, root, m))
+                .for_each(|((m, t), &root)| {
+                    let done = work.complete(*t, root, m.take().expect("measured this round"));
+                    *m = Some(done);
+                });
+            // `Option<M>` has `M`'s layout where `M` has a niche; the collect then reuses the list.
+            let measured = measured
+                .into_iter()
+                .map(|m| m.expect("measured this round"))
                 .collect();
             return Refined {
                 triangles: tris,
@@ -193,30 +204,44 @@ pub fn refine<W: Refinable>(
         let (next, parent) = split_marked(work, &tris, &roots, &marked, stats);
         roots = parent.iter().map(|&p| roots[p]).collect();
         // a triangle that was not split keeps its result
-        let mut old: Vec<Option<W::Measured>> = measured.into_iter().map(Some).collect();
-        kept = next
+        measured = next
             .iter()
             .zip(&parent)
-            .map(|(t, &p)| if *t == tris[p] { old[p].take() } else { None })
+            .map(|(t, &p)| {
+                if *t == tris[p] {
+                    measured[p].take()
+                } else {
+                    None
+                }
+            })
             .collect();
         tris = next;
     }
 }
 
-/// The round's measurements: those kept from the round before, the others measured now (in
-/// parallel).
+/// A result [`measure_new`] has filled in.
+fn measured_now<M>(m: &Option<M>) -> &M {
+    m.as_ref().expect("measured this round")
+}
+
+/// Measures, in parallel, every triangle of the round not measured before (the others keep the
+/// result of the round that made them).
 fn measure_new<W: Refinable>(
     work: &W,
     tris: &[[u32; 3]],
     roots: &[u32],
-    kept: Vec<Option<W::Measured>>,
+    measured: &mut [Option<W::Measured>],
     may_split: bool,
-) -> Vec<W::Measured> {
-    kept.into_par_iter()
+) {
+    measured
+        .par_iter_mut()
         .zip(tris)
         .zip(roots)
-        .map(|((m, t), &root)| m.unwrap_or_else(|| work.measure(*t, root, may_split)))
-        .collect()
+        .for_each(|((m, t), &root)| {
+            if m.is_none() {
+                *m = Some(work.measure(*t, root, may_split));
+            }
+        });
 }
 
 /// One round's split: the marked triangles' closure, its midpoints added in edge order, the

@@ -25,50 +25,103 @@ pub enum VertexKey {
 /// A lit triangle with its vertices' keys.
 pub type Piece = [(VertexKey, UvVertex); 3];
 
-/// Builds the output mesh from all pieces of one frame, with the error summary of their
-/// `samples` (texels) and the count of samples that fell back.
-pub fn assemble(
-    pieces: &[Piece],
-    samples: &mut [f64],
-    fallbacks: u64,
+/// Builds the output mesh piece by piece (so a frame's pieces need not all be held at once):
+/// a vertex is written the first time its key is seen, working vertices looked up by index.
+pub struct Assembler {
+    /// Output index of each working vertex seen so far (`u32::MAX`: not yet).
+    work: Vec<u32>,
+    /// Output index of each other key seen so far.
+    index: HashMap<VertexKey, u32>,
+    mesh: BakedMesh,
     light: DVec3,
     brightness: f64,
-    mut stats: BakeStats,
-) -> BakedMesh {
-    let mut index: HashMap<VertexKey, u32> = HashMap::default();
-    let mut mesh = BakedMesh::default();
-    stats.error_fallbacks += fallbacks;
-    for piece in pieces {
-        let ids = piece.map(|(key, v)| {
-            *index.entry(key).or_insert_with(|| {
-                let mut v = v;
-                if v.at.normal.dot(light - v.at.point) < 0.0 {
-                    v.at.normal = -v.at.normal;
-                }
-                mesh.vertices.push(v);
-                mesh.shade.push(shade(brightness, light, &v.at));
-                mesh.vertices.len() as u32 - 1
-            })
-        });
-        if ids[0] == ids[1] || ids[1] == ids[2] || ids[2] == ids[0] {
-            continue;
+}
+
+impl Assembler {
+    /// An empty mesh lit from `light` with shading brightness `brightness`.
+    pub fn new(light: DVec3, brightness: f64) -> Self {
+        Assembler {
+            work: Vec::new(),
+            index: HashMap::default(),
+            mesh: BakedMesh::default(),
+            light,
+            brightness,
         }
-        let [a, b, c] = ids.map(|i| mesh.vertices[i as usize].at);
+    }
+
+    /// The output index of `key`, writing `v` (its normal turned towards the lamp) when new.
+    fn vertex(&mut self, key: VertexKey, v: &UvVertex) -> u32 {
+        let slot = match key {
+            VertexKey::Work(k) => {
+                let k = k as usize;
+                if k >= self.work.len() {
+                    self.work.resize((k + 1).max(2 * self.work.len()), u32::MAX);
+                }
+                if self.work[k] != u32::MAX {
+                    return self.work[k];
+                }
+                None
+            }
+            _ => match self.index.get(&key) {
+                Some(&i) => return i,
+                None => Some(key),
+            },
+        };
+        let mut v = *v;
+        if v.at.normal.dot(self.light - v.at.point) < 0.0 {
+            v.at.normal = -v.at.normal;
+        }
+        self.mesh.vertices.push(v);
+        self.mesh
+            .shade
+            .push(shade(self.brightness, self.light, &v.at));
+        let id = self.mesh.vertices.len() as u32 - 1;
+        match slot {
+            None => {
+                if let VertexKey::Work(k) = key {
+                    self.work[k as usize] = id;
+                }
+            }
+            Some(key) => {
+                self.index.insert(key, id);
+            }
+        }
+        id
+    }
+
+    /// Adds one lit piece; degenerate ones (two corners merged, or no area) are left out.
+    pub fn add(&mut self, piece: &Piece) {
+        let ids = [
+            self.vertex(piece[0].0, &piece[0].1),
+            self.vertex(piece[1].0, &piece[1].1),
+            self.vertex(piece[2].0, &piece[2].1),
+        ];
+        if ids[0] == ids[1] || ids[1] == ids[2] || ids[2] == ids[0] {
+            return;
+        }
+        let [a, b, c] = ids.map(|i| self.mesh.vertices[i as usize].at);
         let face = (b.point - a.point).cross(c.point - a.point);
         if face.length_squared() == 0.0 {
-            continue;
+            return;
         }
         let normals = a.normal + b.normal + c.normal;
-        mesh.triangles.push(if face.dot(normals) >= 0.0 {
+        self.mesh.triangles.push(if face.dot(normals) >= 0.0 {
             ids
         } else {
             [ids[0], ids[2], ids[1]]
         });
     }
-    let (max, p99) = summarize(samples);
-    stats.error_max = max;
-    stats.error_p99 = p99;
-    stats.triangles = mesh.triangles.len();
-    mesh.stats = stats;
-    mesh
+
+    /// The mesh, with the error summary of its pieces' `samples` (texels) and the count of
+    /// samples that fell back.
+    pub fn finish(self, samples: &mut [f64], fallbacks: u64, mut stats: BakeStats) -> BakedMesh {
+        let mut mesh = self.mesh;
+        stats.error_fallbacks += fallbacks;
+        let (max, p99) = summarize(samples);
+        stats.error_max = max;
+        stats.error_p99 = p99;
+        stats.triangles = mesh.triangles.len();
+        mesh.stats = stats;
+        mesh
+    }
 }

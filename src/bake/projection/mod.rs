@@ -22,7 +22,8 @@ use super::{BakeStats, BakedMesh};
 use crate::geom::SlideFrame;
 use crate::scene::ProjectionMethod;
 use crate::surface::{IntersectMethod, PosedSurface};
-use assemble::{Piece, assemble};
+use assemble::{Assembler, Piece};
+use smallvec::SmallVec;
 
 /// Two points count as the same point (shadow rays, border searches) within this fraction of the
 /// surface's size.
@@ -94,13 +95,18 @@ trait Working: Sync {
     fn frames(&self) -> usize {
         1
     }
-    /// Keep each probed frame's pieces for assembly (where making them costs rays) rather than
-    /// rebuilding them from the working mesh.
-    const KEEP_PIECES: bool = false;
+    /// Keep working triangle `t`'s pieces in `frame` for assembly (where making them costs
+    /// rays or pinning) rather than rebuilding them from the working mesh. Must give the same
+    /// answer every time it is asked of the same triangle and frame.
+    fn keeps_pieces(&self, t: [u32; 3], frame: usize) -> bool {
+        let _ = (t, frame);
+        false
+    }
     /// Per-edge work for the edges of `tris` not seen before (break searches).
     fn prepare(&mut self, tris: &[[u32; 3]], stats: &mut BakeStats);
-    /// The lit pieces of a working triangle in a frame, and whether a border crosses it.
-    fn pieces(&self, t: [u32; 3], frame: usize) -> (Vec<Piece>, bool);
+    /// Appends the lit pieces of a working triangle in a frame to `out`; returns whether a
+    /// border crosses it.
+    fn pieces(&self, t: [u32; 3], frame: usize, out: &mut Vec<Piece>) -> bool;
     /// Edge length in texels of the slide image, the refinement's measure.
     fn length(&self, a: u32, b: u32) -> f64;
     /// Adds the midpoints of `edges` as new vertices, returning their indices.
@@ -127,8 +133,10 @@ fn grid_triangles(nu: u32, nv: u32) -> Vec<[u32; 3]> {
 }
 
 /// What the refinement keeps of one working triangle between rounds: its error summary and
-/// sample errors per probed frame, not its pieces (the slide method rebuilds those from the
-/// vertices' hits at assembly, so a long clip does not hold every frame's pieces at once).
+/// sample errors per probed frame, and its pieces only where [`Working::keeps_pieces`] asks
+/// (the slide method rebuilds them from the vertices' hits at assembly, so a long clip does not
+/// hold every frame's pieces at once; the surface method rebuilds its unclipped triangles).
+/// The common case (one frame, one piece of seven samples) lives inline, with no allocation.
 #[derive(Clone, Debug, Default)]
 struct Probed {
     /// Largest sample error over the frames probed, texels.
@@ -136,11 +144,11 @@ struct Probed {
     /// A border crosses the triangle in some probed frame.
     border: bool,
     /// Sample errors (texels; f32, they are only summarized), frame after frame in probe order.
-    samples: Vec<f32>,
+    samples: SmallVec<[f32; 7]>,
     /// Per probed frame (in probe order): where its samples end, and its fallback count.
-    ends: Vec<(u32, u32)>,
-    /// Per probed frame, the pieces, where [`Working::KEEP_PIECES`] asks for them.
-    kept: Vec<Vec<Piece>>,
+    ends: SmallVec<[(u32, u32); 1]>,
+    /// The kept pieces, by position in the probe order, of the frames that keep them.
+    kept: Vec<(usize, Vec<Piece>)>,
 }
 
 impl Probed {
@@ -154,6 +162,19 @@ impl Probed {
         let (end, fallbacks) = self.ends[k];
         (&self.samples[start as usize..end as usize], fallbacks)
     }
+
+    /// The pieces kept of the `k`-th probed frame, if any were.
+    fn kept(&self, k: usize) -> Option<&[Piece]> {
+        self.kept
+            .iter()
+            .find(|(at, _)| *at == k)
+            .map(|(_, p)| p.as_slice())
+    }
+}
+
+thread_local! {
+    /// Each thread's scratch list of pieces, reused from triangle to triangle.
+    static SCRATCH: std::cell::RefCell<Vec<Piece>> = const { std::cell::RefCell::new(Vec::new()) };
 }
 
 /// The order frames are probed in: each prefix spread over the clip (0, n/2, n/4, 3n/4, ...,
@@ -184,24 +205,26 @@ fn probe_frames<W: Working, F: Fn(DVec3) -> Option<DVec2>>(
     stop_above: Option<f64>,
 ) {
     let mut buf = [0.0; 7];
-    for &f in &order[into.frames_probed()..] {
-        let (pieces, border) = w.pieces(t, f);
-        into.border |= border;
-        let mut fallbacks = 0;
-        for piece in &pieces {
-            let e = probes[f].triangle([&piece[0].1, &piece[1].1, &piece[2].1], &mut buf);
-            into.samples.extend(buf.iter().map(|&x| x as f32));
-            into.max_error = into.max_error.max(e.max);
-            fallbacks += e.fallbacks;
+    SCRATCH.with_borrow_mut(|pieces| {
+        for &f in &order[into.frames_probed()..] {
+            pieces.clear();
+            into.border |= w.pieces(t, f, pieces);
+            let mut fallbacks = 0;
+            for piece in pieces.iter() {
+                let e = probes[f].triangle([&piece[0].1, &piece[1].1, &piece[2].1], &mut buf);
+                into.samples.extend(buf.iter().map(|&x| x as f32));
+                into.max_error = into.max_error.max(e.max);
+                fallbacks += e.fallbacks;
+            }
+            into.ends.push((into.samples.len() as u32, fallbacks));
+            if w.keeps_pieces(t, f) {
+                into.kept.push((into.ends.len() - 1, pieces.clone()));
+            }
+            if stop_above.is_some_and(|tol| into.max_error > tol) {
+                break;
+            }
         }
-        into.ends.push((into.samples.len() as u32, fallbacks));
-        if W::KEEP_PIECES {
-            into.kept.push(pieces);
-        }
-        if stop_above.is_some_and(|tol| into.max_error > tol) {
-            break;
-        }
-    }
+    });
 }
 
 /// The outcome of [`refine_working`]: the final working triangles and what was measured of them.
@@ -223,20 +246,24 @@ impl Refined {
         stats: BakeStats,
     ) -> BakedMesh {
         let k = self.position[f];
-        let mut pieces = Vec::with_capacity(self.tris.len());
+        let mut out = Assembler::new(light, brightness);
         let mut samples = Vec::with_capacity(self.tris.len() * 7);
         let mut fallbacks = 0u64;
+        let mut rebuilt = Vec::new();
         for (t, p) in self.tris.iter().zip(&self.probed) {
             let (s, fb) = p.frame(k);
             samples.extend(s.iter().map(|&x| x as f64));
             fallbacks += fb as u64;
-            if W::KEEP_PIECES {
-                pieces.extend_from_slice(&p.kept[k]);
-            } else {
-                pieces.extend(w.pieces(*t, f).0);
+            match p.kept(k) {
+                Some(kept) => kept.iter().for_each(|piece| out.add(piece)),
+                None => {
+                    rebuilt.clear();
+                    w.pieces(*t, f, &mut rebuilt);
+                    rebuilt.iter().for_each(|piece| out.add(piece));
+                }
             }
         }
-        assemble(&pieces, &mut samples, fallbacks, light, brightness, stats)
+        out.finish(&mut samples, fallbacks, stats)
     }
 
     /// Working triangles crossed by a border in some frame.

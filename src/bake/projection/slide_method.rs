@@ -316,8 +316,10 @@ impl Working for SlideWork<'_, '_> {
         }
     }
 
-    fn pieces(&self, t: [u32; 3], frame: usize) -> (Vec<Piece>, bool) {
-        pieces_of(t, frame, &self.verts, &self.info)
+    fn pieces(&self, t: [u32; 3], frame: usize, out: &mut Vec<Piece>) -> bool {
+        let (pieces, border) = pieces_of(t, frame, &self.verts, &self.info);
+        out.extend(pieces);
+        border
     }
 
     fn length(&self, a: u32, b: u32) -> f64 {

@@ -28,10 +28,17 @@ use crate::surface::SurfacePoint;
 /// Bisection steps when searching the light/shadow border along an edge (2^-48 of the edge).
 pub const SHADOW_BISECTIONS: u32 = 48;
 
+/// A working vertex, projected once: what every triangle around it reads.
 #[derive(Clone, Copy, Debug)]
 struct WorkVertex {
     at: SurfacePoint,
     lit: bool,
+    /// Its slide UV (`None` where the lamp's ray to it does not meet the slide plane).
+    uv: Option<DVec2>,
+    /// On the lamp's side of the slide plane (cannot be lit).
+    behind: bool,
+    /// Its UV (zero without one) inside the slide rectangle.
+    inside: bool,
 }
 
 /// Where a polygon vertex lies, to recognise polygon edges that are part of a working edge.
@@ -70,6 +77,32 @@ fn derived(parts: impl Hash) -> VertexKey {
 }
 
 impl SurfaceWork<'_, '_> {
+    /// The working vertex at `at`: lit, projected and classified once.
+    fn work_vertex(&self, at: SurfacePoint) -> WorkVertex {
+        let input = self.input;
+        let uv = input.frame.project(input.light, at.point).map(|(uv, _)| uv);
+        let shown = uv.unwrap_or(DVec2::ZERO);
+        WorkVertex {
+            at,
+            lit: self.lit(at.point),
+            uv,
+            behind: beyond_slide(&input.frame, input.light, at.point) < 0.0,
+            inside: RECTANGLE.iter().all(|line| line.inside(shown)),
+        }
+    }
+
+    /// Working triangle `tri`'s pieces need no clipping: it lies wholly behind the slide plane,
+    /// or wholly beyond it inside the slide rectangle and lit or unlit throughout. Its pieces
+    /// (none, or the triangle itself) are then rebuilt from its vertices at no cost.
+    fn trivial(&self, tri: [u32; 3]) -> bool {
+        let v = tri.map(|k| &self.verts[k as usize]);
+        if v.iter().all(|v| v.behind) {
+            return true;
+        }
+        v.iter().all(|v| !v.behind && v.inside)
+            && (v.iter().all(|v| v.lit) || v.iter().all(|v| !v.lit))
+    }
+
     /// Whether the lamp sees `p` (beyond the slide plane, not hidden by the surface).
     fn lit(&self, p: DVec3) -> bool {
         let input = self.input;
@@ -95,18 +128,35 @@ impl SurfaceWork<'_, '_> {
 
     fn vertex(&self, k: u32) -> PolyVertex {
         let v = self.verts[k as usize];
-        let uv = self
-            .input
-            .frame
-            .project(self.input.light, v.at.point)
-            .map_or(DVec2::ZERO, |(uv, _)| uv);
         PolyVertex {
             key: VertexKey::Work(k),
             support: Support::Vertex(k),
             at: v.at,
-            uv,
+            uv: v.uv.unwrap_or(DVec2::ZERO),
             lit: v.lit,
         }
+    }
+
+    /// Appends working triangle `tri`'s pieces to `out`; returns whether a border crosses it.
+    fn pieces_into(&self, tri: [u32; 3], out: &mut Vec<Piece>) -> bool {
+        if !self.trivial(tri) {
+            let (pieces, border) = self.pieces_of(tri);
+            out.extend(pieces);
+            return border;
+        }
+        let v = tri.map(|k| &self.verts[k as usize]);
+        if !v[0].behind && v.iter().all(|v| v.lit) {
+            out.push([0, 1, 2].map(|i| {
+                (
+                    VertexKey::Work(tri[i]),
+                    UvVertex {
+                        at: v[i].at,
+                        uv: snap_to_slide(v[i].uv.unwrap_or(DVec2::ZERO)),
+                    },
+                )
+            }));
+        }
+        false
     }
 
     /// The working edge a polygon edge lies on, if any.
@@ -393,25 +443,20 @@ impl SurfaceWork<'_, '_> {
 }
 
 impl Working for SurfaceWork<'_, '_> {
-    const KEEP_PIECES: bool = true;
+    /// Pieces made by clipping cost pinning and rays to rebuild: those are kept.
+    fn keeps_pieces(&self, t: [u32; 3], _frame: usize) -> bool {
+        !self.trivial(t)
+    }
 
     fn prepare(&mut self, _tris: &[[u32; 3]], _stats: &mut BakeStats) {}
 
-    fn pieces(&self, t: [u32; 3], _frame: usize) -> (Vec<Piece>, bool) {
-        self.pieces_of(t)
+    fn pieces(&self, t: [u32; 3], _frame: usize, out: &mut Vec<Piece>) -> bool {
+        self.pieces_into(t, out)
     }
 
     fn length(&self, a: u32, b: u32) -> f64 {
-        let input = self.input;
-        let (pa, pb) = (
-            self.verts[a as usize].at.point,
-            self.verts[b as usize].at.point,
-        );
-        match (
-            input.frame.project(input.light, pa),
-            input.frame.project(input.light, pb),
-        ) {
-            (Some((ua, _)), Some((ub, _))) => ((ua - ub) * input.texels).length(),
+        match (self.verts[a as usize].uv, self.verts[b as usize].uv) {
+            (Some(ua), Some(ub)) => ((ua - ub) * self.input.texels).length(),
             _ => f64::INFINITY,
         }
     }
@@ -424,10 +469,7 @@ impl Working for SurfaceWork<'_, '_> {
                     .input
                     .surface
                     .midpoint(&self.verts[e.0 as usize].at, &self.verts[e.1 as usize].at);
-                WorkVertex {
-                    at,
-                    lit: self.lit(at.point),
-                }
+                self.work_vertex(at)
             })
             .collect();
         mids.into_iter()
@@ -464,11 +506,8 @@ pub fn bake(input: &ProjectionInput) -> BakedMesh {
     stats.single_hit_frames = usize::from(work.single_hit.is_some());
     work.verts = tess
         .vertices
-        .par_iter()
-        .map(|at| WorkVertex {
-            at: *at,
-            lit: work.lit(at.point),
-        })
+        .into_par_iter()
+        .map(|at| work.work_vertex(at))
         .collect();
     let refined = refine_working(
         &mut work,
