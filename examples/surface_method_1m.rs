@@ -17,6 +17,7 @@
 //! off and on; and, to split it, the pieces a bake is made of, timed on their own with public
 //! API: the tessellation copy, one shadow ray per vertex, and the error probe on every triangle.
 //! Setup (building the mesh, its normals and BVH) is reported but not part of the bake's time.
+//! `SM_BAKES_ONLY=1` leaves the parts out (to profile the bakes alone).
 
 use std::time::Instant;
 
@@ -141,6 +142,8 @@ fn main() {
             .build_global()
             .expect("rayon pool");
     }
+    // For profiling the bakes alone: skip the parts timed on their own.
+    let bakes_only = std::env::var_os("SM_BAKES_ONLY").is_some();
     let mut args = std::env::args().skip(1);
     let runs: usize = args.next().and_then(|a| a.parse().ok()).unwrap_or(5);
     let cells: usize = args.next().and_then(|a| a.parse().ok()).unwrap_or(CELLS);
@@ -206,6 +209,10 @@ fn main() {
             baked[k as usize] = Some(b);
         }
 
+        last = Some((baked[0].take().unwrap(), baked[1].take().unwrap()));
+        if bakes_only {
+            continue;
+        }
         // The pieces, each on its own.
         let t = Instant::now();
         let tess = surface.tessellate([1, 1]);
@@ -253,7 +260,6 @@ fn main() {
         std::hint::black_box(summarize(&mut samples));
         t_sort.push(t.elapsed().as_secs_f64());
         std::hint::black_box(worst);
-        last = Some((baked[0].take().unwrap(), baked[1].take().unwrap()));
     }
 
     let (b_off, b_on) = last.unwrap();

@@ -76,15 +76,19 @@ impl<F: Fn(DVec3) -> Option<DVec2>> ErrorProbe<'_, F> {
     pub fn triangle(&self, v: [&UvVertex; 3], out: &mut [f64; 7]) -> TriangleError {
         let mut result = TriangleError::default();
         let all_flat = v.iter().all(|p| p.at.param == SurfaceParam::Flat);
-        // World length of one texel across this triangle, to set the pinning's accuracy.
-        let (world, texel) = (0..3).fold((0.0, 0.0), |(w, t), i| {
-            let (a, b) = (v[i], v[(i + 1) % 3]);
-            (
-                w + (a.at.point - b.at.point).length(),
-                t + ((a.uv - b.uv) * self.texels).length(),
-            )
-        });
-        let world_per_texel = (texel > 0.0 && world > 0.0).then(|| world / texel);
+        // World length of one texel across this triangle, to set the pinning's accuracy (only
+        // samples that are pinned need it).
+        let world_per_texel = || {
+            let (world, texel) = (0..3).fold((0.0, 0.0), |(w, t), i| {
+                let (a, b) = (v[i], v[(i + 1) % 3]);
+                (
+                    w + (a.at.point - b.at.point).length(),
+                    t + ((a.uv - b.uv) * self.texels).length(),
+                )
+            });
+            (texel > 0.0 && world > 0.0).then(|| world / texel)
+        };
+        let mut per_texel: Option<Option<f64>> = None;
         for (k, w) in SAMPLES.iter().enumerate() {
             let shown = v[0].uv * w[0] + v[1].uv * w[1] + v[2].uv * w[2];
             let flat = v[0].at.point * w[0] + v[1].at.point * w[1] + v[2].at.point * w[2];
@@ -119,7 +123,7 @@ impl<F: Fn(DVec3) -> Option<DVec2>> ErrorProbe<'_, F> {
                     } else {
                         (self.eye, view)
                     };
-                    let tolerance = match world_per_texel {
+                    let tolerance = match *per_texel.get_or_insert_with(world_per_texel) {
                         Some(r) => PROBE_PIN_TEXELS * r,
                         None => PIN_RELATIVE_TOLERANCE * self.surface.scale(),
                     };
@@ -199,6 +203,18 @@ impl<F: Fn(DVec3) -> Option<DVec2>> ErrorProbe<'_, F> {
             (None, None) => None,
         }
     }
+}
+
+/// [`summarize`] of samples kept as f32: the same two values as summarizing them widened to f64
+/// (widening keeps their order), without a widened copy.
+pub fn summarize_f32(samples: &mut [f32]) -> (f64, f64) {
+    if samples.is_empty() {
+        return (0.0, 0.0);
+    }
+    let max = samples.iter().fold(0.0, |m: f64, &x| m.max(x as f64));
+    let rank = ((0.99 * samples.len() as f64).ceil() as usize).clamp(1, samples.len());
+    let (_, p99, _) = samples.select_nth_unstable_by(rank - 1, |a, b| a.total_cmp(b));
+    (max, *p99 as f64)
 }
 
 /// Max and 99th percentile of a set of sample errors (nearest-rank percentile).

@@ -6,7 +6,7 @@ use rustc_hash::FxHashMap as HashMap;
 
 use glam::DVec3;
 
-use super::super::error::{UvVertex, summarize};
+use super::super::error::{UvVertex, summarize_f32};
 use super::super::refine::EdgeKey;
 use super::super::{BakeStats, BakedMesh, shade};
 
@@ -112,12 +112,12 @@ impl Assembler {
         });
     }
 
-    /// The mesh, with the error summary of its pieces' `samples` (texels) and the count of
-    /// samples that fell back.
-    pub fn finish(self, samples: &mut [f64], fallbacks: u64, mut stats: BakeStats) -> BakedMesh {
+    /// The mesh, with the error summary of its pieces' `samples` (texels, kept as f32) and
+    /// the count of samples that fell back.
+    pub fn finish(self, samples: &mut [f32], fallbacks: u64, mut stats: BakeStats) -> BakedMesh {
         let mut mesh = self.mesh;
         stats.error_fallbacks += fallbacks;
-        let (max, p99) = summarize(samples);
+        let (max, p99) = summarize_f32(samples);
         stats.error_max = max;
         stats.error_p99 = p99;
         stats.triangles = mesh.triangles.len();

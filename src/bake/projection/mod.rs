@@ -252,7 +252,7 @@ impl Refined {
         let mut rebuilt = Vec::new();
         for (t, p) in self.tris.iter().zip(&self.probed) {
             let (s, fb) = p.frame(k);
-            samples.extend(s.iter().map(|&x| x as f64));
+            samples.extend_from_slice(s);
             fallbacks += fb as u64;
             match p.kept(k) {
                 Some(kept) => kept.iter().for_each(|piece| out.add(piece)),
