@@ -25,6 +25,7 @@
 
 use std::sync::atomic::{AtomicU64, Ordering};
 
+use super::check::TEXTURE_BYTES_PER_TEXEL;
 use super::item::ItemKind;
 use super::{ProjectionMethod, Scene, SceneError, SurfaceKind};
 use crate::surface::HEIGHT_SAMPLES_PER_CELL;
@@ -214,6 +215,21 @@ impl Scene {
                             surface_grid(p.surface),
                         ),
                     }
+                }
+                ItemKind::Texture(i) => {
+                    let t = &self.textures[i];
+                    let texels = u64::from(t.size[0]) * u64::from(t.size[1]);
+                    parts.push(Part {
+                        key: format!("texture[{i}].size"),
+                        line: t.line,
+                        what: format!("{}'s working texels", item.node_name()),
+                        bytes: texels.saturating_mul(TEXTURE_BYTES_PER_TEXEL),
+                    });
+                    (
+                        format!("surface[{}].resolution", t.surface),
+                        self.surfaces[t.surface].line,
+                        surface_grid(t.surface),
+                    )
                 }
                 ItemKind::Reflection(i) => {
                     let r = &self.reflections[i];

@@ -18,6 +18,7 @@ mod quote;
 mod surface;
 mod tables;
 mod texture;
+pub use texture::TEXTURE_BYTES_PER_TEXEL;
 mod values;
 
 use std::path::{Path, PathBuf};
