@@ -92,6 +92,7 @@ pub struct ItemReport {
 /// What a `[[texture]]` item measured and where its PNG went.
 #[derive(Clone, Debug)]
 pub struct TextureReport {
+    /// What the texture bake counted and measured.
     pub stats: crate::bake::texture::TextureStats,
     /// Where the PNG is written, beside the glTF (or the table's `file`).
     pub png: PathBuf,

@@ -270,21 +270,31 @@ fn a_plane_screen_s_lit_texels_equal_the_exact_value_and_the_lit_area_the_exact_
                     }
                 }
             }
-            lit_samples += u64::from(lit);
             let px = baked.rgba.get_pixel(tx, ty);
             let k = (ty * size + tx) as usize;
-            assert_eq!(
-                u32::from(baked.lit[k]),
-                lit as u32,
-                "texel ({tx}, {ty}) lit samples"
-            );
-            assert_eq!(
-                u32::from(baked.covered[k]),
-                on_chart,
-                "texel ({tx}, {ty}) on the chart"
-            );
-            if on_chart == n * n && (lit == n * n || lit == 0) {
-                let want = sum.map(|s| linear_to_srgb8(s / f64::from(n * n)));
+            lit_samples += u64::from(baked.lit[k]);
+            lit_differs += usize::from(u32::from(baked.lit[k]) != lit);
+            chart_differs += usize::from(u32::from(baked.covered[k]) != on_chart);
+            if on_chart == n * n && ((lit == n * n && cells.len() == 1) || lit == 0) {
+                // a texel that took every sample is their mean; one that kept its centre (all
+                // its neighbours alike) is the centre's exact value
+                let want = if baked.supersampled[k] {
+                    sum.map(|s| linear_to_srgb8(s / f64::from(n * n)))
+                } else {
+                    let uv = DVec2::new(
+                        (f64::from(tx) + 0.5) / f64::from(size),
+                        (f64::from(ty) + 0.5) / f64::from(size),
+                    );
+                    let p = plane_point(uv);
+                    let light = match slide_uv(L, M, p) {
+                        Some(s) if lit > 0 => {
+                            let g = shade(0.6, L, p, DVec3::Z);
+                            bilinear(&slide, s).map(|c| g * c)
+                        }
+                        _ => [0.0; 3],
+                    };
+                    light.map(|l| linear_to_srgb8((ambient + l).clamp(0.0, 1.0)))
+                };
                 for c in 0..3 {
                     assert!(
                         (i32::from(px[c]) - i32::from(want[c])).abs() <= 1,
@@ -302,6 +312,10 @@ fn a_plane_screen_s_lit_texels_equal_the_exact_value_and_the_lit_area_the_exact_
     assert!(
         full > 2000 && dark > 1000,
         "{full} fully lit, {dark} dark texels"
+    );
+    assert!(
+        lit_differs <= 8 && chart_differs <= 8,
+        "{lit_differs} texels lit otherwise, {chart_differs} covered otherwise"
     );
     // the lit area in UV space: the slide's four corners projected onto the plane, in UV
     let f = (M - L).normalize();

@@ -342,7 +342,9 @@ pub struct ReflectionDef {
 pub enum TextureBase {
     /// The surface's own base colour (texture x factor); white for an analytic surface.
     Keep,
+    /// White everywhere.
     White,
+    /// Black everywhere (only the light shows).
     Black,
 }
 
@@ -374,7 +376,9 @@ pub struct TextureDef {
     pub projections: Vec<usize>,
     /// Width and height in texels.
     pub size: [u32; 2],
+    /// What the light falls on.
     pub base: TextureBase,
+    /// How the projectors' light is put together.
     pub blend: TextureBlend,
     /// Light that reaches every texel (`blend = "light"`), >= 0.
     pub ambient: f64,
@@ -386,6 +390,7 @@ pub struct TextureDef {
     pub file: Option<PathBuf>,
     /// A mesh surface's own asset; `None` for an analytic surface.
     pub asset: Option<std::sync::Arc<TextureAsset>>,
+    /// The line of its table in the scene file.
     pub line: usize,
 }
 

@@ -53,6 +53,7 @@ pub struct RawScene {
     /// `[[reflection]]` tables: a slide's picture seen in a mirror.
     #[serde(default)]
     pub reflection: Vec<Spanned<RawReflection>>,
+    /// `[[texture]]` tables: projections baked into a surface's own UV texture.
     #[serde(default)]
     pub texture: Vec<Spanned<RawTexture>>,
 }
@@ -262,15 +263,24 @@ pub struct RawReflection {
 #[derive(Debug, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct RawTexture {
+    /// The `[[surface]]` it bakes into.
     pub surface: Option<Spanned<String>>,
     /// `"all"` or a list of `[[projection]]` indices.
     pub projections: Option<Spanned<toml::Value>>,
+    /// `[width, height]` in texels.
     pub size: Option<NumList>,
+    /// `"auto"`: the surface's own UVs or parameterization.
     pub uv: Option<Spanned<String>>,
+    /// `keep`, `white` or `black`.
     pub base: Option<Spanned<String>>,
+    /// `light` or `over`.
     pub blend: Option<Spanned<String>>,
+    /// Light reaching every texel.
     pub ambient: Option<Num>,
+    /// Texels bled out beyond the charts.
     pub margin: Option<Num>,
+    /// Samples per texel side.
     pub samples: Option<Num>,
+    /// Where the PNG goes.
     pub file: Option<Spanned<String>>,
 }

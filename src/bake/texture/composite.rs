@@ -18,7 +18,9 @@ use crate::scene::TextureBlend;
 /// A mesh part's own base colour: its factor (linear RGB) and texture.
 #[derive(Clone, Debug)]
 pub struct PartBase {
+    /// The base colour factor, linear RGB.
     pub factor: [f64; 3],
+    /// The base colour texture (its alpha is not used), repeating.
     pub texture: Option<MipChain>,
 }
 

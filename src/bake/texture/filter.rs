@@ -45,8 +45,11 @@ pub enum Wrap {
 /// A picture in premultiplied linear RGBA, `f32` per channel.
 #[derive(Clone, Debug, PartialEq)]
 pub struct LinearImage {
+    /// Width in texels.
     pub width: usize,
+    /// Height in texels.
     pub height: usize,
+    /// Premultiplied linear RGBA, row by row from the top.
     pub texels: Vec<[f32; 4]>,
 }
 
@@ -143,7 +146,9 @@ impl LinearImage {
 /// A picture and its mip levels down to 1 x 1: level `k` is about `2^-k` of the size.
 #[derive(Clone, Debug)]
 pub struct MipChain {
+    /// Level 0 (the picture itself) first, down to 1 x 1.
     pub levels: Vec<LinearImage>,
+    /// How UVs outside 0..1 are answered.
     pub wrap: Wrap,
 }
 

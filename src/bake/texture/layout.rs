@@ -24,8 +24,11 @@ use crate::surface::PosedSurface;
 /// The texture's size and samples per texel side.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct Grid {
+    /// Texture width, texels.
     pub width: u32,
+    /// Texture height, texels.
     pub height: u32,
+    /// Samples per texel side.
     pub samples: u32,
 }
 
@@ -54,6 +57,7 @@ pub struct SampleHit {
     /// World displacement per sample step along the grid's `x` and `y` (the Jacobian of
     /// sample -> surface), for the slide footprint.
     pub dpdx: DVec3,
+    /// World displacement per sample step along the grid's `y` (down the texture).
     pub dpdy: DVec3,
     /// The mesh part it lies on (its base colour); 0 for an analytic surface.
     pub part: u32,
@@ -85,9 +89,11 @@ pub struct MeshLayout {
 /// An analytic surface's parameter rectangle as the texture's UV square.
 #[derive(Debug)]
 pub struct ParamLayout<'a> {
+    /// The posed analytic surface (its patch 0).
     pub surface: &'a PosedSurface,
     /// The parameter range of the first (texture `u`) and second (texture `v`) parameter.
     pub u: [f64; 2],
+    /// The second parameter's range (texture `v`, running from its maximum down).
     pub v: [f64; 2],
 }
 
@@ -112,7 +118,9 @@ impl ParamLayout<'_> {
 /// Where a texture's samples come from.
 #[derive(Debug)]
 pub enum Layout<'a> {
+    /// A mesh's own UVs.
     Mesh(MeshLayout),
+    /// An analytic surface's parameterization.
     Param(ParamLayout<'a>),
 }
 

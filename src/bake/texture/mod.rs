@@ -40,12 +40,17 @@ use sample::TexProjector;
 
 /// Everything one texture bake needs.
 pub struct TextureInput<'a> {
+    /// Which surface point each sample stands for.
     pub layout: Layout<'a>,
+    /// Texture size and samples per texel side.
     pub grid: Grid,
     /// The projectors, in the order they composite.
     pub projectors: Vec<TexProjector<'a>>,
+    /// What the light falls on.
     pub base: Base,
+    /// How the projectors' light is put together.
     pub blend: TextureBlend,
+    /// Light reaching every texel (`blend = "light"`).
     pub ambient: f64,
     /// Texels outside the charts filled from the nearest chart texel.
     pub margin: u32,
@@ -90,6 +95,7 @@ pub struct BakedTexture {
     pub lit: Vec<u16>,
     /// Per texel: whether it took every sample (else its centre, filtered over the texel).
     pub supersampled: Vec<bool>,
+    /// What the bake counted and measured.
     pub stats: TextureStats,
 }
 
