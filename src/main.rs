@@ -101,8 +101,17 @@ struct Cli {
 enum Command {
     /// Bake a scene file (or, with none, the built-in demo) to glTF.
     Bake {
-        /// The scene file (TOML); omitted: the built-in demo, written to out/demo.glb.
+        /// The scene file (TOML); `-`: read it from stdin (named stdin.toml: relative paths
+        /// from the current folder, default output out/stdin.glb); omitted: the built-in demo,
+        /// written to out/demo.glb.
         scene: Option<PathBuf>,
+        /// Override a scene key before the checks, e.g. `--set output.tolerance=0.25` or
+        /// `--set projector.0.intensity=100` (repeatable); a key the format lacks is an error.
+        #[arg(long = "set", value_name = "KEY=VALUE")]
+        sets: Vec<String>,
+        /// Print the report as one JSON object on stdout (see the README's schema).
+        #[arg(long)]
+        json: bool,
         /// Output file (.glb or .gltf), instead of the scene's output.file.
         #[arg(short, long)]
         output: Option<PathBuf>,
@@ -180,7 +189,7 @@ enum Command {
         #[arg(short, long)]
         output: Option<PathBuf>,
         /// Threads (default: RAYON_NUM_THREADS or all cores).
-        #[arg(long, value_parser = clap::value_parser!(u32).range(1..=4096))]
+        #[arg(short, long, value_parser = clap::value_parser!(u32).range(1..=4096))]
         jobs: Option<u32>,
         /// Bake only scenes k with k mod n = i (i/n, 0 <= i < n), for spreading a batch over
         /// machines.
@@ -478,6 +487,74 @@ fn print_report(report: &BakeReport) {
     );
 }
 
+/// The scene `bake` reads: a file, stdin (`-`) or the demo (`None`), with the `--set`
+/// overrides applied (see `slidecast::scene::overrides`).
+fn load_input(
+    scene: Option<&std::path::Path>,
+    sets: &[String],
+) -> Result<slidecast::scene::Scene, String> {
+    use slidecast::scene::{DEMO_SCENE, overrides::apply_overrides, parse_scene};
+    use std::io::Read;
+    let (text, path, base) = match scene {
+        Some(p) if p.as_os_str() == "-" => {
+            let mut text = String::new();
+            std::io::stdin()
+                .read_to_string(&mut text)
+                .map_err(|e| format!("stdin: {e}"))?;
+            (text, PathBuf::from("stdin.toml"), PathBuf::from("."))
+        }
+        Some(p) if sets.is_empty() => return load(Some(p)).map_err(|e| e.to_string()),
+        Some(p) => {
+            let text = std::fs::read_to_string(p).map_err(|e| format!("{}: {e}", p.display()))?;
+            let base = p.parent().map(PathBuf::from).unwrap_or_default();
+            (text, p.to_path_buf(), base)
+        }
+        None if sets.is_empty() => return load(None).map_err(|e| e.to_string()),
+        None => (
+            DEMO_SCENE.to_owned(),
+            PathBuf::from("demo.toml"),
+            PathBuf::from("."),
+        ),
+    };
+    let text = apply_overrides(&text, sets).map_err(|e| e.to_string())?;
+    parse_scene(&text, &path, &base).map_err(|e| e.to_string())
+}
+
+/// `bake --json`: the report as one JSON object (schema in the README).
+fn report_json(report: &BakeReport) -> serde_json::Value {
+    let items: Vec<serde_json::Value> = report
+        .items
+        .iter()
+        .map(|i| {
+            let s = &i.stats;
+            serde_json::json!({
+                "node": i.node,
+                "kind": i.node.split(':').next().unwrap_or(""),
+                "method": s.method,
+                "encoding": i.encoding.name(),
+                "frames": i.frames,
+                "triangles": s.triangles,
+                "error_texels": {"max": s.error_max, "p99": s.error_p99},
+                "tolerance": i.tolerance,
+                "within_tolerance": s.error_max <= i.tolerance,
+            })
+        })
+        .collect();
+    let t = &report.timings;
+    serde_json::json!({
+        "output": report.file.display().to_string(),
+        "bytes": report.bytes,
+        "time_s": {
+            "total": t.total().as_secs_f64(),
+            "pose": t.pose.as_secs_f64(),
+            "compute": t.compute.as_secs_f64(),
+            "encode": t.encode.as_secs_f64(),
+            "write": t.write.as_secs_f64(),
+        },
+        "items": items,
+    })
+}
+
 /// One line per quantized (or, its error too large, unquantized) textured mesh: the texture
 /// error re-measured after quantizing.
 fn print_quantized(meshes: &[slidecast::export::QuantizedMesh]) {
@@ -552,13 +629,15 @@ fn main() -> ExitCode {
         }
         Command::Bake {
             scene,
+            sets,
+            json,
             output,
             no_refine,
             frames,
             compress,
             quiet,
         } => {
-            let mut scene = match load(scene.as_deref()) {
+            let mut scene = match load_input(scene.as_deref(), &sets) {
                 Ok(s) => s,
                 Err(e) => {
                     eprintln!("error: {e}");
@@ -581,6 +660,9 @@ fn main() -> ExitCode {
                 Ok(report) => {
                     if !quiet {
                         print_report(&report);
+                    }
+                    if json {
+                        println!("{}", report_json(&report));
                     }
                     ExitCode::SUCCESS
                 }

@@ -8,6 +8,7 @@
 pub mod check;
 pub mod image;
 pub mod item;
+pub mod overrides;
 pub mod pose;
 pub mod raw;
 
