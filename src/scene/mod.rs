@@ -10,6 +10,7 @@ pub mod check;
 pub mod image;
 pub mod inputs;
 pub mod item;
+pub mod overrides;
 pub mod pose;
 pub mod raw;
 
