@@ -85,12 +85,14 @@ pub struct Part {
     pub line: usize,
     /// What it is, for the message.
     pub what: String,
+    /// Its bytes (saturating).
     pub bytes: u64,
 }
 
 /// What a bake will certainly hold (see the module doc).
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct Estimate {
+    /// The parts, in the order they were counted (surfaces, then items, then written surfaces).
     pub parts: Vec<Part>,
 }
 
