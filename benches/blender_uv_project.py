@@ -9,9 +9,11 @@ the 1 000 000 quads instead), adds a perspective camera at the lamp (0.2, -0.15,
 the slide centre with the slide's field of view (0.6 x 0.6 at a third of the way to the origin),
 and a UV Project modifier with that camera as its projector (aspect 1 x 1). Then, RUNS times
 (default 7), tags the object and times `depsgraph.update()` with the modifier on and with it off
-(the cost of evaluating the object without it), interleaved, and prints medians. The first UVs
-are checked against slidecast's map (u = (S - M).r / a + 1/2, v = 1/2 - (S - M).w / b, glTF's
-v down; Blender's v is up) so both sides compute the same projection.
+(the cost of evaluating the object without it), interleaved, and prints medians of the wall
+time and of the process's CPU time (`time.process_time`, less disturbed by a loaded machine).
+The first UVs are checked against slidecast's map (u = (S - M).r / a + 1/2,
+v = 1/2 - (S - M).w / b, glTF's v down; Blender's v is up) so both sides compute the same
+projection.
 """
 
 import math
@@ -123,15 +125,17 @@ def main():
     n_v, n_f, n_l = len(me.vertices), len(me.polygons), len(me.loops)
 
     on, off = [], []
+    cpu_on, cpu_off = [], []
     for run in range(RUNS):
         for enabled in ([True, False] if run % 2 == 0 else [False, True]):
             mod.show_viewport = enabled
             dg.update()
             obj.update_tag(refresh={"DATA"})
-            t = time.perf_counter()
+            t, c = time.perf_counter(), time.process_time()
             dg.update()
-            s = time.perf_counter() - t
+            s, c = time.perf_counter() - t, time.process_time() - c
             (on if enabled else off).append(s)
+            (cpu_on if enabled else cpu_off).append(c)
     mod.show_viewport = True
     dg.update()
     t = time.perf_counter()
@@ -151,6 +155,10 @@ def main():
     print(f"| depsgraph update, modifier off | {m_off:.4f} | - |")
     print(f"| difference (the modifier alone) | {m_on - m_off:.4f} | {n_v / max(m_on - m_off, 1e-9) / 1e6:.2f} |")
     print(f"| to_mesh() of the evaluated mesh (once) | {to_mesh_s:.4f} | - |")
+    c_on, c_off = statistics.median(cpu_on), statistics.median(cpu_off)
+    print(f"| CPU (process_time): update, modifier on | {c_on:.4f} | {n_v / c_on / 1e6:.2f} |")
+    print(f"| CPU (process_time): update, modifier off | {c_off:.4f} | - |")
+    print(f"| CPU (process_time): the modifier alone | {c_on - c_off:.4f} | {n_v / max(c_on - c_off, 1e-9) / 1e6:.2f} |")
     print("all on :", " ".join(f"{x:.4f}" for x in on))
     print("all off:", " ".join(f"{x:.4f}" for x in off))
 

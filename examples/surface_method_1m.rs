@@ -17,7 +17,8 @@
 //! off and on; and, to split it, the pieces a bake is made of, timed on their own with public
 //! API: the tessellation copy, one shadow ray per vertex, and the error probe on every triangle.
 //! Setup (building the mesh, its normals and BVH) is reported but not part of the bake's time.
-//! `SM_BAKES_ONLY=1` leaves the parts out (to profile the bakes alone).
+//! `SM_BAKES_ONLY=1` leaves the parts out (to profile the bakes alone); `RUNS = 0` only sets up
+//! (so `/usr/bin/time -v` gives the setup's own peak memory).
 
 use std::time::Instant;
 
@@ -262,7 +263,11 @@ fn main() {
         std::hint::black_box(worst);
     }
 
-    let (b_off, b_on) = last.unwrap();
+    // `RUNS = 0` measures the setup alone (its peak memory, under /usr/bin/time -v).
+    let Some((b_off, b_on)) = last else {
+        println!("no runs");
+        return;
+    };
     for (name, b) in [("shadows off", &b_off), ("shadows on", &b_on)] {
         let s = &b.stats;
         println!(
@@ -282,6 +287,9 @@ fn main() {
     println!("| what (median of {runs}) | seconds | M input vertices/s |");
     println!("|---|---|---|");
     let row = |name: &str, v: &Vec<f64>| {
+        if v.is_empty() {
+            return; // a part left out (SM_BAKES_ONLY)
+        }
         let m = median(v.clone());
         println!("| {name} | {m:.3} | {:.3} |", nv as f64 / m / 1e6);
     };

@@ -227,3 +227,29 @@ pub fn summarize(samples: &mut [f64]) -> (f64, f64) {
     let (_, p99, _) = samples.select_nth_unstable_by(rank - 1, |a, b| a.total_cmp(b));
     (max, *p99)
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::math::rng::SplitMix64;
+
+    /// The f32 summary equals the summary of the same samples widened, at every size from one
+    /// sample up, with ties and zeros among them.
+    #[test]
+    fn summarize_f32_matches_summarize_of_the_widened_samples() {
+        let mut rng = SplitMix64::new(11);
+        for n in [1usize, 2, 3, 7, 99, 100, 101, 1000, 4321] {
+            let narrow: Vec<f32> = (0..n)
+                .map(|k| match k % 5 {
+                    0 => 0.0,
+                    1 => 0.25,
+                    _ => rng.range(0.0, 3.0) as f32,
+                })
+                .collect();
+            let mut wide: Vec<f64> = narrow.iter().map(|&x| x as f64).collect();
+            let mut narrow = narrow;
+            assert_eq!(summarize_f32(&mut narrow), summarize(&mut wide), "n = {n}");
+        }
+        assert_eq!(summarize_f32(&mut []), (0.0, 0.0));
+    }
+}

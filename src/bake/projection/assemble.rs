@@ -38,12 +38,18 @@ pub struct Assembler {
 }
 
 impl Assembler {
-    /// An empty mesh lit from `light` with shading brightness `brightness`.
-    pub fn new(light: DVec3, brightness: f64) -> Self {
+    /// An empty mesh lit from `light` with shading brightness `brightness`, with room for
+    /// about `triangles` triangles (reserved, so the lists are not copied as they grow; pages
+    /// never written take no memory).
+    pub fn new(light: DVec3, brightness: f64, triangles: usize) -> Self {
+        let mut mesh = BakedMesh::default();
+        mesh.triangles.reserve(triangles);
+        mesh.vertices.reserve(triangles / 2 + 3);
+        mesh.shade.reserve(triangles / 2 + 3);
         Assembler {
             work: Vec::new(),
             index: HashMap::default(),
-            mesh: BakedMesh::default(),
+            mesh,
             light,
             brightness,
         }

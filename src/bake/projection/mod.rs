@@ -246,7 +246,7 @@ impl Refined {
         stats: BakeStats,
     ) -> BakedMesh {
         let k = self.position[f];
-        let mut out = Assembler::new(light, brightness);
+        let mut out = Assembler::new(light, brightness, self.tris.len());
         let mut samples = Vec::with_capacity(self.tris.len() * 7);
         let mut fallbacks = 0u64;
         let mut rebuilt = Vec::new();

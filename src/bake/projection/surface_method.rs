@@ -37,8 +37,9 @@ struct WorkVertex {
     uv: Option<DVec2>,
     /// On the lamp's side of the slide plane (cannot be lit).
     behind: bool,
-    /// Its UV (zero without one) inside the slide rectangle.
-    inside: bool,
+    /// The slide rectangle's lines ([`RECTANGLE`], bit `i` for line `i`) its UV (zero without
+    /// one) is outside of.
+    outside: u8,
 }
 
 /// Where a polygon vertex lies, to recognise polygon edges that are part of a working edge.
@@ -76,7 +77,29 @@ fn derived(parts: impl Hash) -> VertexKey {
     VertexKey::Derived(h.finish())
 }
 
-impl SurfaceWork<'_, '_> {
+impl<'a, 'b> SurfaceWork<'a, 'b> {
+    /// The working mesh over the surface's tessellated `vertices`, each lit and projected.
+    fn new(input: &'a ProjectionInput<'b>, vertices: Vec<SurfacePoint>) -> Self {
+        let mut work = SurfaceWork {
+            input,
+            verts: Vec::new(),
+            scale: input.surface.scale(),
+            rays: AtomicU64::new(0),
+            single_hit: if input.shadows {
+                input
+                    .surface
+                    .single_hit_from(input.light, &input.frame.corners())
+            } else {
+                None
+            },
+        };
+        work.verts = vertices
+            .into_par_iter()
+            .map(|at| work.work_vertex(at))
+            .collect();
+        work
+    }
+
     /// The working vertex at `at`: lit, projected and classified once.
     fn work_vertex(&self, at: SurfacePoint) -> WorkVertex {
         let input = self.input;
@@ -87,20 +110,33 @@ impl SurfaceWork<'_, '_> {
             lit: self.lit(at.point),
             uv,
             behind: beyond_slide(&input.frame, input.light, at.point) < 0.0,
-            inside: RECTANGLE.iter().all(|line| line.inside(shown)),
+            outside: RECTANGLE
+                .iter()
+                .enumerate()
+                .filter(|(_, line)| !line.inside(shown))
+                .fold(0, |m, (i, _)| m | 1 << i),
         }
     }
 
-    /// Working triangle `tri`'s pieces need no clipping: it lies wholly behind the slide plane,
-    /// or wholly beyond it inside the slide rectangle and lit or unlit throughout. Its pieces
-    /// (none, or the triangle itself) are then rebuilt from its vertices at no cost.
+    /// Working triangle `tri`'s pieces need no clipping: it lies wholly behind the slide plane;
+    /// or wholly beyond it and outside the first rectangle line that any corner is outside of
+    /// (clipping would keep nothing); or beyond it inside the rectangle and lit or unlit
+    /// throughout. Its pieces (none, or the triangle itself) are then made from its vertices
+    /// at no cost.
     fn trivial(&self, tri: [u32; 3]) -> bool {
         let v = tri.map(|k| &self.verts[k as usize]);
         if v.iter().all(|v| v.behind) {
             return true;
         }
-        v.iter().all(|v| !v.behind && v.inside)
-            && (v.iter().all(|v| v.lit) || v.iter().all(|v| !v.lit))
+        if v.iter().any(|v| v.behind) {
+            return false;
+        }
+        let any = v[0].outside | v[1].outside | v[2].outside;
+        if any != 0 {
+            let first = any & any.wrapping_neg();
+            return v.iter().all(|v| v.outside & first != 0);
+        }
+        v.iter().all(|v| v.lit) || v.iter().all(|v| !v.lit)
     }
 
     /// Whether the lamp sees `p` (beyond the slide plane, not hidden by the surface).
@@ -145,7 +181,8 @@ impl SurfaceWork<'_, '_> {
             return border;
         }
         let v = tri.map(|k| &self.verts[k as usize]);
-        if !v[0].behind && v.iter().all(|v| v.lit) {
+        let inside = v.iter().all(|v| !v.behind && v.outside == 0);
+        if inside && v.iter().all(|v| v.lit) {
             out.push([0, 1, 2].map(|i| {
                 (
                     VertexKey::Work(tri[i]),
@@ -490,25 +527,8 @@ pub fn bake(input: &ProjectionInput) -> BakedMesh {
         ..BakeStats::default()
     };
     let tess = input.surface.tessellate(input.resolution);
-    let mut work = SurfaceWork {
-        input,
-        verts: Vec::new(),
-        scale: input.surface.scale(),
-        rays: AtomicU64::new(0),
-        single_hit: if input.shadows {
-            input
-                .surface
-                .single_hit_from(input.light, &input.frame.corners())
-        } else {
-            None
-        },
-    };
+    let mut work = SurfaceWork::new(input, tess.vertices);
     stats.single_hit_frames = usize::from(work.single_hit.is_some());
-    work.verts = tess
-        .vertices
-        .into_par_iter()
-        .map(|at| work.work_vertex(at))
-        .collect();
     let refined = refine_working(
         &mut work,
         tess.triangles,
@@ -518,4 +538,96 @@ pub fn bake(input: &ProjectionInput) -> BakedMesh {
     stats.rays = work.rays.load(Ordering::Relaxed);
     stats.border_edges = refined.border_triangles();
     refined.assemble(&work, 0, input.light, input.brightness, stats)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::geom::{Similarity, SlideFrame};
+    use crate::scene::ProjectionMethod;
+    use crate::surface::mesh_io::TriangleMesh;
+    use crate::surface::{IntersectMethod, MeshSurface, PosedSurface};
+
+    /// A wavy `n x n`-cell grid over `[-1, 1]^2`, high enough that a low lamp shadows it.
+    fn wavy_grid(n: usize) -> TriangleMesh {
+        let mut m = TriangleMesh::default();
+        for j in 0..=n {
+            for i in 0..=n {
+                let (x, y) = (
+                    -1.0 + 2.0 * i as f64 / n as f64,
+                    -1.0 + 2.0 * j as f64 / n as f64,
+                );
+                m.positions
+                    .push(DVec3::new(x, y, 0.3 * (4.0 * x).sin() * (3.0 * y).cos()));
+            }
+        }
+        let v = |i: usize, j: usize| (j * (n + 1) + i) as u32;
+        for j in 0..n {
+            for i in 0..n {
+                m.triangles.push([v(i, j), v(i + 1, j), v(i + 1, j + 1)]);
+                m.triangles.push([v(i, j), v(i + 1, j + 1), v(i, j + 1)]);
+            }
+        }
+        m
+    }
+
+    /// The unclipped fast path makes exactly the pieces the clipping path makes, on a mesh with
+    /// triangles wholly inside the slide, cut by its border, behind the lamp's view and in shadow.
+    #[test]
+    fn trivial_triangles_make_the_pieces_clipping_makes() {
+        let surface = PosedSurface::new(
+            "wave",
+            Box::new(MeshSurface::new(wavy_grid(40))),
+            Similarity::IDENTITY,
+        );
+        let light = DVec3::new(-2.5, -0.5, 1.2);
+        let center = light + (DVec3::ZERO - light) / 3.0;
+        let frame = SlideFrame::new(center, center - light, DVec3::Z, 0.0, 0.5, 0.4).unwrap();
+        for shadows in [false, true] {
+            let input = ProjectionInput {
+                surface: &surface,
+                light,
+                frame,
+                eye: DVec3::new(0.5, -3.0, 2.0),
+                texels: DVec2::new(256.0, 200.0),
+                method: ProjectionMethod::Surface,
+                intersect: IntersectMethod::Exact,
+                resolution: [1, 1],
+                shadows,
+                brightness: 0.3,
+                tolerance: 0.5,
+                refine: false,
+                progress: &crate::progress::Silent,
+            };
+            let tess = surface.tessellate(input.resolution);
+            let work = SurfaceWork::new(&input, tess.vertices);
+            let (mut lit, mut empty, mut clipped, mut shadowed) = (0, 0, 0, 0);
+            for &t in &tess.triangles {
+                let (slow, slow_border) = work.pieces_of(t);
+                let mut fast = Vec::new();
+                let fast_border = work.pieces_into(t, &mut fast);
+                assert_eq!(fast, slow, "triangle {t:?}, shadows {shadows}");
+                assert_eq!(fast_border, slow_border, "triangle {t:?}");
+                assert_eq!(work.keeps_pieces(t, 0), !work.trivial(t));
+                match (work.trivial(t), fast.len()) {
+                    (true, 0) => empty += 1,
+                    (true, _) => lit += 1,
+                    (false, _) => clipped += 1,
+                }
+                shadowed += usize::from(slow_border);
+            }
+            assert!(
+                lit > 100 && empty > 100 && clipped > 20,
+                "{lit} {empty} {clipped}"
+            );
+            assert!(
+                tess.triangles.iter().any(|&t| {
+                    let v = t.map(|k| work.verts[k as usize]);
+                    work.trivial(t) && v.iter().all(|v| v.outside != 0)
+                }),
+                "some triangles are left out for lying outside the slide"
+            );
+            assert_eq!(shadowed > 0, shadows, "shadow borders only with shadows");
+        }
+    }
 }
