@@ -72,7 +72,9 @@ pub struct RawOutput {
     pub tolerance: Option<Num>,
     /// `surfaces`: whether to write the untextured screens and mirrors too.
     pub surfaces: Option<Spanned<bool>>,
+    /// `lights`: whether to write the projectors' spot lights (`projector:<name>`).
     pub lights: Option<Spanned<bool>>,
+    /// `compress`: how vertex data is stored, `"none"` or `"quantize"` (KHR_mesh_quantization).
     pub compress: Option<Spanned<String>>,
 }
 
@@ -123,6 +125,7 @@ pub struct RawProjector {
     pub light: Option<NumList>,
     /// `slide`: the `[[slide]]` name it throws.
     pub slide: Option<Spanned<String>>,
+    /// `intensity`: the spot light's luminous intensity, candela.
     pub intensity: Option<Num>,
 }
 
