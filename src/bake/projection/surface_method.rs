@@ -8,6 +8,11 @@
 //! flat triangle and then pinned onto the true surface along the lamp's ray, so their UVs stay
 //! exactly on the clip lines. Crossings on a working edge are computed from that edge's own
 //! endpoints in a fixed order, so the two triangles sharing it make the same point.
+//!
+//! Each working vertex is projected and classified once. Most triangles need none of this: wholly
+//! behind the slide plane, wholly outside a rectangle line, or inside and lit or unlit throughout
+//! (`SurfaceWork::trivial`), their pieces (none, or the triangle itself) come straight from their
+//! vertices, with no allocation, and are remade at assembly rather than kept.
 
 use std::hash::{Hash, Hasher};
 use std::sync::atomic::{AtomicU64, Ordering};
