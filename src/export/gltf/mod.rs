@@ -623,9 +623,20 @@ mod tests {
         // the directory is created when missing
         let nested = dir.path().join("a/b/c.gltf");
         let stats = write_scene(&nested, &scene_with(vec![quad("a")])).unwrap();
-        assert_eq!(
-            stats.files,
-            vec![nested.clone(), dir.path().join("a/b/c.bin")]
+        // the .gltf, and its buffer under a name tagged with its content (`c.<16 hex>.bin`)
+        assert_eq!(stats.files.len(), 2);
+        assert_eq!(stats.files[0], nested);
+        let bin = &stats.files[1];
+        assert_eq!(bin.parent(), Some(dir.path().join("a/b").as_path()));
+        let name = bin.file_name().unwrap().to_str().unwrap();
+        let tag = name
+            .strip_prefix("c.")
+            .unwrap()
+            .strip_suffix(".bin")
+            .unwrap();
+        assert!(
+            tag.len() == 16 && tag.bytes().all(|b| b.is_ascii_hexdigit()),
+            "{name}"
         );
         let total: u64 = stats
             .files
