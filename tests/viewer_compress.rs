@@ -7,6 +7,7 @@ mod common;
 
 use std::path::Path;
 
+use common::scenes::TWO_CLIPS;
 use serde_json::Value;
 
 /// A waving sheet under a still lamp (morph targets) and a still floor under a moving lamp (a
@@ -18,51 +19,7 @@ frames = 6
 fps = 12
 tolerance = {tolerance}
 {extra}
-
-[eye]
-position = [30, -60, 40]
-target = [30, 0, 0]
-
-[[slide]]
-name = "c1"
-size = [4, 3]
-center = [0, -6.05, 5.5]
-[[slide]]
-name = "c2"
-size = [4, 3]
-center = [60, -6.05, 5.5]
-[[projector]]
-name = "l1"
-light = [0, -11, 10]
-slide = "c1"
-[[projector]]
-name = "l2"
-light = ["60 + 0.5*t", -11, 10]
-slide = "c2"
-[[surface]]
-name = "sheet"
-kind = "graph"
-z = "0.3*sin(x + 2*t)"
-x = [-16, 16]
-y = [-14, 26]
-resolution = [8, 8]
-[[surface]]
-name = "floor"
-kind = "graph"
-z = "0.3*cos(y)"
-x = [44, 76]
-y = [-14, 26]
-resolution = [8, 8]
-[[projection]]
-projector = "l1"
-surface = "sheet"
-method = "slide"
-resolution = [8, 8]
-[[projection]]
-projector = "l2"
-surface = "floor"
-method = "surface"
-"#
+{TWO_CLIPS}"#
     )
 }
 

@@ -7,6 +7,7 @@ mod common;
 
 use std::path::PathBuf;
 
+use common::scenes::TWO_CLIPS;
 use common::tools::{ThreeJsFile, ThreeJsFileReport};
 
 /// Two clips in one scene: a waving sheet under a still lamp, `projection:l1:sheet` by the slide
@@ -19,54 +20,7 @@ fn two_clips(frames: usize, fps: f64) -> String {
 frames = {frames}
 fps = {fps}
 surfaces = false
-
-[eye]
-position = [30, -60, 40]
-target = [30, 0, 0]
-
-[[slide]]
-name = "c1"
-size = [4, 3]
-center = [0, -6.05, 5.5]
-[[slide]]
-name = "c2"
-size = [4, 3]
-center = [60, -6.05, 5.5]
-
-[[projector]]
-name = "l1"
-light = [0, -11, 10]
-slide = "c1"
-[[projector]]
-name = "l2"
-light = ["60 + 0.5*t", -11, 10]
-slide = "c2"
-
-[[surface]]
-name = "sheet"
-kind = "graph"
-z = "0.3*sin(x + 2*t)"
-x = [-16, 16]
-y = [-14, 26]
-resolution = [8, 8]
-[[surface]]
-name = "floor"
-kind = "graph"
-z = "0.3*cos(y)"
-x = [44, 76]
-y = [-14, 26]
-resolution = [8, 8]
-
-[[projection]]
-projector = "l1"
-surface = "sheet"
-method = "slide"
-resolution = [8, 8]
-[[projection]]
-projector = "l2"
-surface = "floor"
-method = "surface"
-"#
+{TWO_CLIPS}"#
     )
 }
 

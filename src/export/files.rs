@@ -292,20 +292,7 @@ fn uri_decode(uri: &str) -> Option<String> {
     if uri.contains([':', '?', '#']) {
         return None;
     }
-    let bytes = uri.as_bytes();
-    let mut out = Vec::with_capacity(bytes.len());
-    let mut i = 0;
-    while i < bytes.len() {
-        if bytes[i] == b'%' {
-            let hex = std::str::from_utf8(bytes.get(i + 1..i + 3)?).ok()?;
-            out.push(u8::from_str_radix(hex, 16).ok()?);
-            i += 3;
-        } else {
-            out.push(bytes[i]);
-            i += 1;
-        }
-    }
-    String::from_utf8(out).ok()
+    crate::surface::mesh_io::percent_decode(uri)
 }
 
 /// Pads `bytes` with `fill` to a multiple of 4.

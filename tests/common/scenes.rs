@@ -52,3 +52,56 @@ slide = "card"
 /// `[[surface]]` header and a name): the graph `z = 0.6 sin(0.8 x) + 0.4 cos(0.9 y)` over
 /// [-8, 8] x [-6, 6] on a 32 x 24 grid. No trailing newline.
 pub const WAVY_SHEET: &str = "kind = \"graph\"\nz = \"0.6*sin(0.8*x) + 0.4*cos(0.9*y)\"\nx = [-8, 8]\ny = [-6, 6]\nresolution = [32, 24]";
+
+/// Two clips in one scene, after an `[output]` table that names `frames` and `fps`: a waving
+/// sheet under a still lamp, `projection:l1:sheet` by the slide method (moving vertices: morph
+/// targets), and a still floor under a moving lamp, `projection:l2:floor` by the surface method
+/// (moving UVs: a flipbook). Starts with a newline.
+pub const TWO_CLIPS: &str = r#"
+[eye]
+position = [30, -60, 40]
+target = [30, 0, 0]
+
+[[slide]]
+name = "c1"
+size = [4, 3]
+center = [0, -6.05, 5.5]
+[[slide]]
+name = "c2"
+size = [4, 3]
+center = [60, -6.05, 5.5]
+
+[[projector]]
+name = "l1"
+light = [0, -11, 10]
+slide = "c1"
+[[projector]]
+name = "l2"
+light = ["60 + 0.5*t", -11, 10]
+slide = "c2"
+
+[[surface]]
+name = "sheet"
+kind = "graph"
+z = "0.3*sin(x + 2*t)"
+x = [-16, 16]
+y = [-14, 26]
+resolution = [8, 8]
+[[surface]]
+name = "floor"
+kind = "graph"
+z = "0.3*cos(y)"
+x = [44, 76]
+y = [-14, 26]
+resolution = [8, 8]
+
+[[projection]]
+projector = "l1"
+surface = "sheet"
+method = "slide"
+resolution = [8, 8]
+[[projection]]
+projector = "l2"
+surface = "floor"
+method = "surface"
+"#;

@@ -206,20 +206,7 @@ pub(super) fn resolve_uri(path: &Path, uri: &str) -> Option<PathBuf> {
     if scheme || uri.starts_with('/') {
         return None;
     }
-    let bytes = uri.as_bytes();
-    let mut out = Vec::with_capacity(bytes.len());
-    let mut i = 0;
-    while i < bytes.len() {
-        if bytes[i] == b'%' {
-            let hex = std::str::from_utf8(bytes.get(i + 1..i + 3)?).ok()?;
-            out.push(u8::from_str_radix(hex, 16).ok()?);
-            i += 3;
-        } else {
-            out.push(bytes[i]);
-            i += 1;
-        }
-    }
-    let rel = String::from_utf8(out).ok()?;
+    let rel = percent_decode(uri)?;
     Some(path.parent().unwrap_or(Path::new("")).join(rel))
 }
 
@@ -281,4 +268,23 @@ fn texture_transforms(path: &Path, document: &gltf::Document) -> Result<Vec<usiz
         })
         .map(|(i, _)| i)
         .collect())
+}
+
+/// `text` with its `%XX` escapes (RFC 3986 percent-encoding) decoded; `None` for a bad escape or
+/// a result that is not UTF-8. The one decoder of glTF URI references, reading and writing.
+pub fn percent_decode(text: &str) -> Option<String> {
+    let bytes = text.as_bytes();
+    let mut out = Vec::with_capacity(bytes.len());
+    let mut i = 0;
+    while i < bytes.len() {
+        if bytes[i] == b'%' {
+            let hex = std::str::from_utf8(bytes.get(i + 1..i + 3)?).ok()?;
+            out.push(u8::from_str_radix(hex, 16).ok()?);
+            i += 3;
+        } else {
+            out.push(bytes[i]);
+            i += 1;
+        }
+    }
+    String::from_utf8(out).ok()
 }

@@ -57,6 +57,7 @@ use std::path::{Path, PathBuf};
 use glam::DVec3;
 
 pub use self::gltf::gltf_to_z_up;
+pub use self::gltf_asset::percent_decode;
 pub use self::gltf_asset::z_up_world;
 use crate::surface::asset::MeshAsset;
 
