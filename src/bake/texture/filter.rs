@@ -33,6 +33,69 @@ pub fn linear_to_srgb8(c: f64) -> u8 {
     (linear_to_srgb(c) * 255.0).round() as u8
 }
 
+/// [`linear_to_srgb8`] by table: the smallest linear value of each 8-bit code, found once by
+/// bisection on the function itself, so a lookup answers exactly what the function does (it is
+/// monotone: a clamp, `powf` and rounding), without a `powf` per channel.
+#[derive(Clone, Debug)]
+pub struct Srgb8Lut {
+    /// `start[k]`: the smallest `c` with `linear_to_srgb8(c) >= k` (`start[0]` unused).
+    start: [f64; 256],
+    /// For each of [`Self::BUCKETS`] equal steps of 0..1, the code of the step's lower end.
+    bucket: Vec<u8>,
+}
+
+impl Srgb8Lut {
+    /// Steps of the bucket index over 0..1.
+    const BUCKETS: usize = 4096;
+
+    /// The table (256 bisections over `f64` bit patterns; microseconds).
+    pub fn new() -> Srgb8Lut {
+        let mut start = [0.0; 256];
+        for (k, s) in start.iter_mut().enumerate().skip(1) {
+            // positive f64s order like their bit patterns: bisect on the bits in [0, 1]
+            let (mut lo, mut hi) = (0u64, 1.0f64.to_bits());
+            while lo < hi {
+                let mid = lo + (hi - lo) / 2;
+                if usize::from(linear_to_srgb8(f64::from_bits(mid))) >= k {
+                    hi = mid;
+                } else {
+                    lo = mid + 1;
+                }
+            }
+            *s = f64::from_bits(lo);
+        }
+        let bucket = (0..Self::BUCKETS)
+            .map(|b| {
+                let c = b as f64 / Self::BUCKETS as f64;
+                start[1..].partition_point(|&t| t <= c) as u8
+            })
+            .collect();
+        Srgb8Lut { start, bucket }
+    }
+
+    /// The 8-bit sRGB code of linear `c`: `linear_to_srgb8(c)`.
+    #[inline]
+    pub fn encode(&self, c: f64) -> u8 {
+        if !(c > 0.0) {
+            return linear_to_srgb8(c);
+        }
+        if c >= 1.0 {
+            return 255;
+        }
+        let mut k = self.bucket[(c * Self::BUCKETS as f64) as usize];
+        while k < 255 && self.start[k as usize + 1] <= c {
+            k += 1;
+        }
+        k
+    }
+}
+
+impl Default for Srgb8Lut {
+    fn default() -> Srgb8Lut {
+        Srgb8Lut::new()
+    }
+}
+
 /// How sampling outside 0..1 is answered.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Wrap {
@@ -198,6 +261,30 @@ impl MipChain {
 mod tests {
     use super::*;
     use image::Rgba;
+
+    /// The table answers what the function does: at random values, at every code's boundary
+    /// and the floats beside it, and outside 0..1.
+    #[test]
+    fn srgb8_table_equals_the_function() {
+        let lut = Srgb8Lut::new();
+        let mut rng = crate::math::rng::SplitMix64::new(5);
+        for _ in 0..200_000 {
+            let c = rng.unit();
+            assert_eq!(lut.encode(c), linear_to_srgb8(c), "{c}");
+            let small = c * 1e-3;
+            assert_eq!(lut.encode(small), linear_to_srgb8(small), "{small}");
+        }
+        for k in 1..256 {
+            let b = lut.start[k].to_bits();
+            for bits in b.saturating_sub(3)..=b + 3 {
+                let c = f64::from_bits(bits);
+                assert_eq!(lut.encode(c), linear_to_srgb8(c), "{c}");
+            }
+        }
+        for c in [-1.0, -0.0, 0.0, 1.0, 1.5, f64::INFINITY, f64::NAN, 1e-300] {
+            assert_eq!(lut.encode(c), linear_to_srgb8(c), "{c}");
+        }
+    }
 
     #[test]
     fn srgb_round_trips_every_8_bit_code() {

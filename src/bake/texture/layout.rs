@@ -166,11 +166,12 @@ impl MeshLayout {
     }
 
     /// The hits of texel row `row`'s samples (`n` sample rows of `w n`), `None` outside every
-    /// chart, for the texels of the row that `need` (all when it is empty).
+    /// chart, for the texels of the row that `need` (all when it is empty; the others' slots
+    /// are left as they were).
     pub fn band(&self, row: u32, grid: Grid, need: &[bool], out: &mut [Option<SampleHit>]) {
-        out.fill(None);
         let n = grid.samples as usize;
         let width = grid.row_samples();
+        clear_needed(need, n, width, out);
         let (y0, y1) = (row as usize * n, row as usize * n + n - 1);
         let scale = DVec2::new(width as f64, f64::from(grid.height * grid.samples));
         for &k in &self.bins[row as usize] {
@@ -221,6 +222,20 @@ impl MeshLayout {
     }
 }
 
+/// Sets the slots of the texels that `need` it (all when it is empty) to `None`, in a band of
+/// `n` sample rows of `width` samples.
+fn clear_needed(need: &[bool], n: usize, width: usize, out: &mut [Option<SampleHit>]) {
+    if need.is_empty() {
+        out.fill(None);
+        return;
+    }
+    for x in (0..need.len()).filter(|&x| need[x]) {
+        for j in 0..n {
+            out[j * width + x * n..j * width + x * n + n].fill(None);
+        }
+    }
+}
+
 impl UvTriangle {
     /// World displacement per sample step along `x` and `y` on this triangle, its UVs in
     /// sample units `s`.
@@ -258,20 +273,20 @@ impl UvTriangle {
 impl ParamLayout<'_> {
     /// The hits of texel row `row`'s samples: every sample is on the surface where the patch
     /// evaluates (`None` where it does not, e.g. a non-finite height), for the texels of the row
-    /// that `need` (all when it is empty).
+    /// that `need` (all when it is empty; the others' slots are left as they were).
     pub fn band(&self, row: u32, grid: Grid, need: &[bool], out: &mut [Option<SampleHit>]) {
         let n = grid.samples as usize;
         let width = grid.row_samples();
         let du = (self.u[1] - self.u[0]) / width as f64;
         let dv = -(self.v[1] - self.v[0]) / (grid.height as usize * n) as f64;
-        for (k, slot) in out.iter_mut().enumerate() {
-            let (sx, sy) = (k % width, row as usize * n + k / width);
-            if !need.is_empty() && !need[sx / n] {
-                *slot = None;
-                continue;
-            }
+        let texels = grid.width as usize;
+        let needed = (0..texels).filter(|&x| need.is_empty() || need[x]);
+        for (x, j, i) in
+            needed.flat_map(|x| (0..n).flat_map(move |j| (0..n).map(move |i| (x, j, i))))
+        {
+            let (sx, sy) = (x * n + i, row as usize * n + j);
             let uv = grid.uv(sx, sy);
-            *slot = self
+            out[j * width + sx] = self
                 .surface
                 .eval_patch(0, self.param(uv))
                 .map(|p| SampleHit {
@@ -286,9 +301,35 @@ impl ParamLayout<'_> {
     }
 }
 
+impl ParamLayout<'_> {
+    /// On a plane (affine in its parameters), the world points of texel row `row`'s centres
+    /// as `origin + x step` for texel `x`; `None` on any other kind.
+    pub fn row_line(&self, row: u32, width: u32, height: u32) -> Option<(DVec3, DVec3)> {
+        if self.surface.local.kind() != "plane" {
+            return None;
+        }
+        let grid = Grid {
+            width,
+            height,
+            samples: 1,
+        };
+        let at = |x: u32| {
+            let uv = grid.uv(x as usize, row as usize);
+            self.surface.eval_patch(0, self.param(uv)).map(|p| p.point)
+        };
+        let (a, b) = (at(0)?, at(width.saturating_sub(1))?);
+        let step = if width > 1 {
+            (b - a) / f64::from(width - 1)
+        } else {
+            DVec3::ZERO
+        };
+        Some((a, step))
+    }
+}
+
 impl Layout<'_> {
     /// The hits of texel row `row`'s samples into `out` (`n` sample rows of `w n`), for the
-    /// texels that `need` (all when it is empty; the others are left `None`).
+    /// texels that `need` (all when it is empty; the others' slots are left as they were).
     pub fn band(&self, row: u32, grid: Grid, need: &[bool], out: &mut [Option<SampleHit>]) {
         match self {
             Layout::Mesh(m) => m.band(row, grid, need, out),

@@ -34,7 +34,7 @@ use rayon::prelude::*;
 use crate::progress::Progress;
 use crate::scene::TextureBlend;
 use composite::{Base, composite};
-use filter::linear_to_srgb8;
+use filter::Srgb8Lut;
 use layout::{Grid, Layout, SampleHit};
 use sample::TexProjector;
 
@@ -119,70 +119,129 @@ struct Row {
     colour: Vec<[f64; 3]>,
     covered: Vec<u16>,
     lit: Vec<u16>,
-    /// Which texels took every sample.
-    need: Vec<bool>,
     supersampled: usize,
     rays: u64,
     footprint: f64,
 }
 
+/// Texel rows per tile: a tile evaluates its rows' centres and one row above and below it, so
+/// tiles are independent (and the result the same for any number of threads).
+const TILE_ROWS: u32 = 16;
+
+/// One tile's result: its rows' texels, row by row.
+#[derive(Default)]
+struct Tile {
+    /// 8-bit sRGB of the texels on a chart (black elsewhere).
+    rgb: Vec<[u8; 3]>,
+    covered: Vec<u16>,
+    lit: Vec<u16>,
+    need: Vec<bool>,
+    supersampled: u64,
+    rays: u64,
+    footprint: f64,
+}
+
+/// The texels of row `row` whose centres may be lit: those in some projector's
+/// [`TexProjector::maybe_lit`] range on a plane (affine rows); all of them elsewhere.
+fn maybe_lit(input: &TextureInput, row: u32, mask: &mut [bool]) {
+    let grid = input.grid;
+    let line = match &input.layout {
+        Layout::Param(p) => p.row_line(row, grid.width, grid.height),
+        Layout::Mesh(_) => None,
+    };
+    let Some((origin, step)) = line else {
+        mask.fill(true);
+        return;
+    };
+    mask.fill(false);
+    for p in &input.projectors {
+        if let Some((lo, hi)) = p.maybe_lit(origin, step, mask.len()) {
+            mask[lo..=hi].fill(true);
+        }
+    }
+}
+
 /// The texel-centre pass over row `row`: each texel's centre as one sample of a texture with
-/// one sample per texel (so its footprint is the texel's).
+/// one sample per texel (so its footprint is the texel's). On a plane, the texels no projector
+/// can light ([`maybe_lit`]) take the unlit value without being evaluated.
 fn centre_row(
     input: &TextureInput,
     row: u32,
     hits: &mut [Option<SampleHit>],
+    mask: &mut [bool],
     rays: &mut u64,
 ) -> Vec<Centre> {
     let grid = Grid {
         samples: 1,
         ..input.grid
     };
-    input.layout.band(row, grid, &[], hits);
+    maybe_lit(input, row, mask);
+    input.layout.band(row, grid, mask, hits);
     let step = DVec2::new(1.0 / f64::from(grid.width), 1.0 / f64::from(grid.height));
     let mut lights = Vec::with_capacity(input.projectors.len());
-    hits.iter()
-        .map(|hit| {
-            let Some(hit) = hit else {
-                return Centre::default();
-            };
-            lights.clear();
-            for p in &input.projectors {
-                lights.push(p.light(hit, input.filter, rays));
-            }
-            let lit = lights
-                .iter()
-                .enumerate()
-                .fold(0u64, |m, (k, l)| m | (u64::from(l.is_some()) << (k % 64)));
-            let base = input.base.at(hit.part, hit.uv, step);
-            Centre {
+    let dark = vec![None; input.projectors.len()];
+    let mut out = Vec::with_capacity(hits.len());
+    for (x, hit) in hits.iter().enumerate() {
+        if !mask[x] {
+            // a plane: on the chart (part 0), lit by none
+            let base = input.base.at(0, grid.uv(x, row as usize), step);
+            out.push(Centre {
                 on: true,
-                part: hit.part,
-                lit,
-                colour: composite(input.blend, input.ambient, base, &lights).map(|c| c as f32),
-                footprint: lights
-                    .iter()
-                    .flatten()
-                    .fold(0.0f64, |f, l| f.max(l.footprint)) as f32,
-            }
-        })
-        .collect()
+                part: 0,
+                lit: 0,
+                colour: composite(input.blend, input.ambient, base, &dark).map(|c| c as f32),
+                footprint: 0.0,
+            });
+            continue;
+        }
+        let Some(hit) = hit else {
+            out.push(Centre::default());
+            continue;
+        };
+        lights.clear();
+        for p in &input.projectors {
+            lights.push(p.light(hit, input.filter, rays));
+        }
+        let lit = lights
+            .iter()
+            .enumerate()
+            .fold(0u64, |m, (k, l)| m | (u64::from(l.is_some()) << (k % 64)));
+        let base = input.base.at(hit.part, hit.uv, step);
+        out.push(Centre {
+            on: true,
+            part: hit.part,
+            lit,
+            colour: composite(input.blend, input.ambient, base, &lights).map(|c| c as f32),
+            footprint: lights
+                .iter()
+                .flatten()
+                .fold(0.0f64, |f, l| f.max(l.footprint)) as f32,
+        });
+    }
+    out
 }
 
-/// Whether texel `(x, y)` must be supersampled: it and its eight neighbours (inside the
-/// texture) do not all agree on the chart, the part and which projectors light their centres.
-fn needs_samples(centres: &[Centre], w: usize, h: usize, x: usize, y: usize) -> bool {
-    let c = centres[y * w + x];
-    for ny in y.saturating_sub(1)..=(y + 1).min(h - 1) {
-        for nx in x.saturating_sub(1)..=(x + 1).min(w - 1) {
-            let o = centres[ny * w + nx];
+/// Whether texel `x` of row `cur` must be supersampled: it and its eight neighbours (inside the
+/// texture; `prev`, `next`: the rows above and below, `None` at the texture's edge) do not all
+/// agree on the chart, the part and which projectors light their centres.
+fn needs_samples(
+    prev: Option<&[Centre]>,
+    cur: &[Centre],
+    next: Option<&[Centre]>,
+    x: usize,
+) -> bool {
+    let w = cur.len();
+    let c = cur[x];
+    let (x0, x1) = (x.saturating_sub(1), (x + 1).min(w - 1));
+    for r in [prev, Some(cur), next].into_iter().flatten() {
+        for o in &r[x0..=x1] {
             if o.on != c.on || (c.on && (o.part != c.part || o.lit != c.lit)) {
                 return true;
             }
         }
     }
     // at the texture's edge a chart may run on beyond it
-    c.on && (x == 0 || y == 0 || x + 1 == w || y + 1 == h)
+    c.on && (x == 0 || prev.is_none() || x + 1 == w || next.is_none())
 }
 
 /// Bakes the texture.
@@ -190,79 +249,45 @@ pub fn bake_texture(input: &TextureInput) -> BakedTexture {
     let started = Instant::now();
     let grid = input.grid;
     let (w, h) = (grid.width as usize, grid.height as usize);
-    let band_len = grid.row_samples() * grid.samples as usize;
     let done = AtomicUsize::new(0);
-    // pass 1: every texel's centre (not needed when every texel is supersampled)
-    let adaptive = input.filter && grid.samples > 1;
-    let centre_rows: Vec<(Vec<Centre>, u64)> = (0..if adaptive { grid.height } else { 0 })
+    let tiles: Vec<Tile> = (0..grid.height.div_ceil(TILE_ROWS))
         .into_par_iter()
-        .map_init(
-            || vec![None; w],
-            |hits, row| {
-                let mut rays = 0;
-                let c = centre_row(input, row, hits, &mut rays);
-                (c, rays)
-            },
-        )
+        .map(|t| {
+            let rows = t * TILE_ROWS..((t + 1) * TILE_ROWS).min(grid.height);
+            bake_tile(input, rows, &done)
+        })
         .collect();
     let mut stats = TextureStats {
         texels: (w * h) as u64,
         ..TextureStats::default()
     };
-    let mut centres = Vec::with_capacity(w * h);
-    for (c, rays) in centre_rows {
-        centres.extend(c);
-        stats.shadow_rays += rays;
-    }
-    if !adaptive {
-        centres = vec![Centre::default(); w * h];
-    }
-    // pass 2: texels where something changes near them get every sample; the others (inside
-    // one chart, lit alike) keep their centre, filtered over the texel. Without filtering (a
-    // reference) every texel is supersampled.
-    let rows: Vec<Row> = (0..grid.height)
-        .into_par_iter()
-        .map_init(
-            || vec![None; band_len],
-            |hits, row| {
-                let y = row as usize;
-                let need: Vec<bool> = (0..w)
-                    .map(|x| !adaptive || needs_samples(&centres, w, h, x, y))
-                    .collect();
-                let r = bake_row(input, row, &need, &centres[y * w..(y + 1) * w], hits);
-                let d = done.fetch_add(1, Ordering::Relaxed) + 1;
-                input.progress.rows(d, h);
-                r
-            },
-        )
-        .collect();
-    drop(centres);
-    let mut colour = Vec::with_capacity(w * h);
+    let mut rgb = Vec::with_capacity(w * h);
     let mut covered = Vec::with_capacity(w * h);
     let mut lit = Vec::with_capacity(w * h);
     let mut supersampled = Vec::with_capacity(w * h);
-    for r in rows {
-        colour.extend(r.colour);
-        supersampled.extend(r.need);
-        covered.extend(r.covered);
-        lit.extend(r.lit);
-        stats.supersampled_texels += r.supersampled as u64;
-        stats.shadow_rays += r.rays;
-        stats.slide_texels_per_texel = stats.slide_texels_per_texel.max(r.footprint);
+    for t in tiles {
+        rgb.extend(t.rgb);
+        supersampled.extend(t.need);
+        covered.extend(t.covered);
+        lit.extend(t.lit);
+        stats.supersampled_texels += t.supersampled;
+        stats.shadow_rays += t.rays;
+        stats.slide_texels_per_texel = stats.slide_texels_per_texel.max(t.footprint);
     }
     let chart: Vec<bool> = covered.iter().map(|&c| c > 0).collect();
-    let nearest = margin::nearest_within(&chart, w, h, input.margin);
     let mut rgba = RgbaImage::new(grid.width, grid.height);
-    for (i, px) in rgba.pixels_mut().enumerate() {
-        if let Some(j) = nearest[i] {
-            let c = colour[j as usize];
-            *px = Rgba([
-                linear_to_srgb8(c[0]),
-                linear_to_srgb8(c[1]),
-                linear_to_srgb8(c[2]),
-                255,
-            ]);
-            stats.margin_texels += u64::from(!chart[i]);
+    if chart.iter().all(|&c| c) {
+        for (px, c) in rgba.pixels_mut().zip(&rgb) {
+            *px = Rgba([c[0], c[1], c[2], 255]);
+        }
+    } else {
+        let nearest = margin::nearest_within(&chart, w, h, input.margin);
+        for (i, px) in rgba.pixels_mut().enumerate() {
+            if let Some(j) = nearest[i] {
+                let c = rgb[j as usize];
+                *px = Rgba([c[0], c[1], c[2], 255]);
+                stats.margin_texels += u64::from(!chart[i]);
+            }
         }
     }
     stats.chart_texels = chart.iter().filter(|&&c| c).count() as u64;
@@ -278,6 +303,63 @@ pub fn bake_texture(input: &TextureInput) -> BakedTexture {
         supersampled,
         stats,
     }
+}
+
+/// Bakes texel rows `rows`: their centres and those of the rows beside them (pass 1, when
+/// sampling is adaptive), then each row from its centres and, where they disagree nearby,
+/// every sample (pass 2); colours written 8-bit sRGB.
+fn bake_tile(input: &TextureInput, rows: std::ops::Range<u32>, done: &AtomicUsize) -> Tile {
+    let grid = input.grid;
+    let (w, h) = (grid.width as usize, grid.height);
+    let adaptive = input.filter && grid.samples > 1;
+    let mut tile = Tile::default();
+    // pass 1: the centres of rows.start - 1 ..= rows.end (inside the texture)
+    let first = rows.start.saturating_sub(1);
+    let mut centres: Vec<Vec<Centre>> = Vec::new();
+    if adaptive {
+        let mut hits = vec![None; w];
+        let mut mask = vec![true; w];
+        for y in first..(rows.end + 1).min(h) {
+            let mut rays = 0;
+            centres.push(centre_row(input, y, &mut hits, &mut mask, &mut rays));
+            if rows.contains(&y) {
+                tile.rays += rays;
+            }
+        }
+    }
+    let none = vec![Centre::default(); w];
+    let lut = Srgb8Lut::new();
+    let mut hits = vec![None; grid.row_samples() * grid.samples as usize];
+    for y in rows.clone() {
+        let k = (y - first) as usize;
+        let need: Vec<bool> = if adaptive {
+            let prev = (y > 0).then(|| centres[k - 1].as_slice());
+            let next = centres.get(k + 1).map(Vec::as_slice);
+            (0..w)
+                .map(|x| needs_samples(prev, &centres[k], next, x))
+                .collect()
+        } else {
+            vec![true; w]
+        };
+        let cur = if adaptive { &centres[k] } else { &none };
+        let r = bake_row(input, y, &need, cur, &mut hits);
+        for (c, &k) in r.colour.iter().zip(&r.covered) {
+            tile.rgb.push(if k > 0 {
+                c.map(|v| lut.encode(v))
+            } else {
+                [0; 3]
+            });
+        }
+        tile.covered.extend(r.covered);
+        tile.lit.extend(r.lit);
+        tile.need.extend(need);
+        tile.supersampled += r.supersampled as u64;
+        tile.rays += r.rays;
+        tile.footprint = tile.footprint.max(r.footprint);
+        let d = done.fetch_add(1, Ordering::Relaxed) + 1;
+        input.progress.rows(d, h as usize);
+    }
+    tile
 }
 
 /// One texel row: the texels that `need` it from their samples' hits (`n` sample rows of `w n`),
@@ -298,7 +380,6 @@ fn bake_row(
         colour: vec![[0.0; 3]; w],
         covered: vec![0; w],
         lit: vec![0; w],
-        need: need.to_vec(),
         supersampled: need.iter().filter(|&&x| x).count(),
         rays: 0,
         footprint: 0.0,
@@ -320,24 +401,29 @@ fn bake_row(
     input.layout.band(row, grid, need, hits);
     let step = DVec2::new(1.0 / width as f64, 1.0 / (grid.height as usize * n) as f64);
     let mut lights = Vec::with_capacity(input.projectors.len());
-    for (k, hit) in hits.iter().enumerate() {
-        let Some(hit) = hit else { continue };
-        let texel = (k % width) / n;
-        lights.clear();
-        for p in &input.projectors {
-            lights.push(p.light(hit, input.filter, &mut row_out.rays));
-        }
-        let base = input.base.at(hit.part, hit.uv, step);
-        let c = composite(input.blend, input.ambient, base, &lights);
-        let sum = &mut row_out.colour[texel];
-        for (s, ck) in sum.iter_mut().zip(c) {
-            *s += ck;
-        }
-        row_out.covered[texel] += 1;
-        if lights.iter().any(Option::is_some) {
-            row_out.lit[texel] += 1;
-            for l in lights.iter().flatten() {
-                row_out.footprint = row_out.footprint.max(l.footprint * n as f64);
+    for texel in (0..w).filter(|&x| need[x]) {
+        for j in 0..n {
+            for hit in hits[j * width + texel * n..j * width + texel * n + n]
+                .iter()
+                .flatten()
+            {
+                lights.clear();
+                for p in &input.projectors {
+                    lights.push(p.light(hit, input.filter, &mut row_out.rays));
+                }
+                let base = input.base.at(hit.part, hit.uv, step);
+                let c = composite(input.blend, input.ambient, base, &lights);
+                let sum = &mut row_out.colour[texel];
+                for (s, ck) in sum.iter_mut().zip(c) {
+                    *s += ck;
+                }
+                row_out.covered[texel] += 1;
+                if lights.iter().any(Option::is_some) {
+                    row_out.lit[texel] += 1;
+                    for l in lights.iter().flatten() {
+                        row_out.footprint = row_out.footprint.max(l.footprint * n as f64);
+                    }
+                }
             }
         }
     }

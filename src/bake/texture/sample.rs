@@ -26,6 +26,9 @@ pub struct TexProjector<'a> {
     pub image: &'a MipChain,
     /// Proven: every ray from the lamp through the slide meets the surface at most once.
     single_hit: Option<PosedSingleHit>,
+    /// The surface is a plane: a ray from the lamp meets it once, at the point itself, so no
+    /// point of it is shadowed and no ray is cast.
+    flat: bool,
     /// Shadow rays are cast from `L` with this margin before the point (a length).
     same_point: f64,
 }
@@ -52,10 +55,12 @@ impl<'a> TexProjector<'a> {
             None
         };
         let same_point = SAME_POINT_RELATIVE * input.surface.scale();
+        let flat = input.surface.local.kind() == "plane";
         TexProjector {
             input,
             image,
             single_hit,
+            flat,
             same_point,
         }
     }
@@ -63,7 +68,7 @@ impl<'a> TexProjector<'a> {
     /// Whether the lamp sees `p` past the surface (the shadow test alone); counts the ray.
     fn unshadowed(&self, p: DVec3, rays: &mut u64) -> bool {
         let input = &self.input;
-        if !input.shadows || self.single_hit.is_some() {
+        if !input.shadows || self.single_hit.is_some() || self.flat {
             return true;
         }
         let Some((_, s_slide)) = input.frame.project(input.light, p) else {
@@ -77,6 +82,59 @@ impl<'a> TexProjector<'a> {
             .surface
             .cast_ray(&ray, (s_slide, 1.0 - margin.max(1e-12)), input.intersect)
             .is_none()
+    }
+
+    /// The texels `x` of a row whose centres lie at `origin + x step` (world; an affine row,
+    /// `0 <= x < width`) that this projector may light, as an inclusive range; `None`: it lights
+    /// none of them. The lit test's parts that need no shadow ray (beyond the slide plane, inside
+    /// the slide) are linear in homogeneous slide coordinates `(X, Y, W) = (u W, v W, (p - L) .
+    /// forward)`, so along the row each is `a + b x >= 0`: `W >= |LM|`, `0 <= X <= W`,
+    /// `0 <= Y <= W`. Each test is widened by `1e-9` of its terms' size, so a texel outside the
+    /// range fails the exact test too (its rounding is some `1e-16` of that size), and the range
+    /// is widened by one texel.
+    pub fn maybe_lit(&self, origin: DVec3, step: DVec3, width: usize) -> Option<(usize, usize)> {
+        let f = &self.input.frame;
+        let l = self.input.light;
+        let all = Some((0, width.saturating_sub(1)));
+        let num = f.plane_distance(l);
+        if !(num > 0.0) || width == 0 {
+            return all;
+        }
+        let lc = l - f.center;
+        let kx = f.forward * (lc.dot(f.right) / f.width + 0.5) + f.right * (num / f.width);
+        let ky = f.forward * (0.5 - lc.dot(f.up) / f.height) - f.up * (num / f.height);
+        let forms = [
+            (f.forward, -num),
+            (kx, 0.0),
+            (f.forward - kx, 0.0),
+            (ky, 0.0),
+            (f.forward - ky, 0.0),
+        ];
+        let d0 = origin - l;
+        let last = (width - 1) as f64;
+        let size = d0.length().max((d0 + step * last).length()) + lc.length() + num;
+        let (mut lo, mut hi) = (0.0f64, last);
+        for (k, c) in forms {
+            let (a, b) = (k.dot(d0) + c, k.dot(step));
+            let eps = 1e-9 * k.length() * size;
+            if !(a.is_finite() && b.is_finite() && eps.is_finite()) {
+                return all;
+            }
+            // a + b x >= -eps
+            if b > 0.0 {
+                lo = lo.max((-eps - a) / b);
+            } else if b < 0.0 {
+                hi = hi.min((-eps - a) / b);
+            } else if a < -eps {
+                return None;
+            }
+        }
+        if !(lo.is_finite() && hi.is_finite()) {
+            return all;
+        }
+        let lo = (lo.floor() - 1.0).max(0.0);
+        let hi = (hi.ceil() + 1.0).min(last);
+        (lo <= hi).then_some((lo as usize, hi as usize))
     }
 
     /// The slide texels one step `e` (world) at `p` moves the slide point by.
