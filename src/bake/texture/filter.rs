@@ -157,12 +157,20 @@ impl LinearImage {
         let (x0, y0) = (x.floor(), y.floor());
         let (fx, fy) = (x - x0, y - y0);
         let (x0, y0) = (x0 as i64, y0 as i64);
-        let t = [
-            self.at(x0, y0, wrap),
-            self.at(x0 + 1, y0, wrap),
-            self.at(x0, y0 + 1, wrap),
-            self.at(x0 + 1, y0 + 1, wrap),
-        ];
+        let (w, h) = (self.width as i64, self.height as i64);
+        let t = if x0 >= 0 && y0 >= 0 && x0 + 1 < w && y0 + 1 < h {
+            // inside: no wrapping to do
+            let k = (y0 * w + x0) as usize;
+            let (w, t) = (self.width, &self.texels);
+            [t[k], t[k + 1], t[k + w], t[k + w + 1]]
+        } else {
+            [
+                self.at(x0, y0, wrap),
+                self.at(x0 + 1, y0, wrap),
+                self.at(x0, y0 + 1, wrap),
+                self.at(x0 + 1, y0 + 1, wrap),
+            ]
+        };
         let w = [
             (1.0 - fx) * (1.0 - fy),
             fx * (1.0 - fy),

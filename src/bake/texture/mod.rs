@@ -28,7 +28,7 @@ use std::sync::atomic::{AtomicUsize, Ordering};
 use std::time::{Duration, Instant};
 
 use glam::DVec2;
-use image::{Rgba, RgbaImage};
+use image::RgbaImage;
 use rayon::prelude::*;
 
 use crate::progress::Progress;
@@ -117,8 +117,6 @@ struct Centre {
 struct Row {
     /// Linear RGB mean over the covered samples.
     colour: Vec<[f64; 3]>,
-    covered: Vec<u16>,
-    lit: Vec<u16>,
     supersampled: usize,
     rays: u64,
     footprint: f64,
@@ -128,17 +126,22 @@ struct Row {
 /// tiles are independent (and the result the same for any number of threads).
 const TILE_ROWS: u32 = 16;
 
-/// One tile's result: its rows' texels, row by row.
+/// One tile's counts (its texels are written into the texture's buffers).
 #[derive(Default)]
 struct Tile {
-    /// 8-bit sRGB of the texels on a chart (black elsewhere).
-    rgb: Vec<[u8; 3]>,
-    covered: Vec<u16>,
-    lit: Vec<u16>,
-    need: Vec<bool>,
     supersampled: u64,
     rays: u64,
     footprint: f64,
+}
+
+/// A tile's rows of the texture's buffers (row-major, `w` texels a row).
+struct TileOut<'a> {
+    /// 8-bit sRGB RGBA: written for the texels on a chart (alpha 255), left as they were
+    /// elsewhere.
+    rgba: &'a mut [u8],
+    covered: &'a mut [u16],
+    lit: &'a mut [u16],
+    supersampled: &'a mut [bool],
 }
 
 /// The texels of row `row` whose centres may be lit: those in some projector's
@@ -180,18 +183,22 @@ fn centre_row(
     let step = DVec2::new(1.0 / f64::from(grid.width), 1.0 / f64::from(grid.height));
     let mut lights = Vec::with_capacity(input.projectors.len());
     let dark = vec![None; input.projectors.len()];
+    // a plane's texels lit by none: on the chart (part 0), the base and the ambient light alone
+    let unlit = |x: usize| {
+        let base = input.base.at(0, grid.uv(x, row as usize), step);
+        Centre {
+            on: true,
+            part: 0,
+            lit: 0,
+            colour: composite(input.blend, input.ambient, base, &dark).map(|c| c as f32),
+            footprint: 0.0,
+        }
+    };
+    let uniform = matches!(input.base, Base::Uniform(_)).then(|| unlit(0));
     let mut out = Vec::with_capacity(hits.len());
     for (x, hit) in hits.iter().enumerate() {
         if !mask[x] {
-            // a plane: on the chart (part 0), lit by none
-            let base = input.base.at(0, grid.uv(x, row as usize), step);
-            out.push(Centre {
-                on: true,
-                part: 0,
-                lit: 0,
-                colour: composite(input.blend, input.ambient, base, &dark).map(|c| c as f32),
-                footprint: 0.0,
-            });
+            out.push(uniform.unwrap_or_else(|| unlit(x)));
             continue;
         }
         let Some(hit) = hit else {
@@ -221,27 +228,28 @@ fn centre_row(
     out
 }
 
-/// Whether texel `x` of row `cur` must be supersampled: it and its eight neighbours (inside the
-/// texture; `prev`, `next`: the rows above and below, `None` at the texture's edge) do not all
-/// agree on the chart, the part and which projectors light their centres.
-fn needs_samples(
-    prev: Option<&[Centre]>,
-    cur: &[Centre],
-    next: Option<&[Centre]>,
-    x: usize,
-) -> bool {
+/// What two centres must agree on for the texels between them to skip their samples: whether
+/// on a chart, the part, which projectors light it (off a chart part and lit are 0).
+fn key(c: &Centre) -> u128 {
+    (u128::from(c.on) << 96) | (u128::from(c.part) << 64) | u128::from(c.lit)
+}
+
+/// Which texels of row `cur` must be supersampled (keys of [`key`]): those that do not agree
+/// with all eight neighbours (inside the texture; `prev`, `next`: the rows above and below,
+/// `None` at the texture's edge), and chart texels on the texture's edge (a chart may run on
+/// beyond it).
+fn needs_samples(prev: Option<&[u128]>, cur: &[u128], next: Option<&[u128]>, need: &mut [bool]) {
     let w = cur.len();
-    let c = cur[x];
-    let (x0, x1) = (x.saturating_sub(1), (x + 1).min(w - 1));
-    for r in [prev, Some(cur), next].into_iter().flatten() {
-        for o in &r[x0..=x1] {
-            if o.on != c.on || (c.on && (o.part != c.part || o.lit != c.lit)) {
-                return true;
-            }
-        }
+    let on = 1u128 << 96;
+    for ((x, &c), slot) in cur.iter().enumerate().zip(need.iter_mut()) {
+        let (x0, x1) = (x.saturating_sub(1), (x + 1).min(w - 1));
+        let differs = [prev, Some(cur), next]
+            .into_iter()
+            .flatten()
+            .any(|r| r[x0..=x1].iter().any(|&o| o != c));
+        let edge = x == 0 || prev.is_none() || x + 1 == w || next.is_none();
+        *slot = differs || (c & on != 0 && edge);
     }
-    // at the texture's edge a chart may run on beyond it
-    c.on && (x == 0 || prev.is_none() || x + 1 == w || next.is_none())
 }
 
 /// Bakes the texture.
@@ -250,43 +258,53 @@ pub fn bake_texture(input: &TextureInput) -> BakedTexture {
     let grid = input.grid;
     let (w, h) = (grid.width as usize, grid.height as usize);
     let done = AtomicUsize::new(0);
-    let tiles: Vec<Tile> = (0..grid.height.div_ceil(TILE_ROWS))
-        .into_par_iter()
-        .map(|t| {
-            let rows = t * TILE_ROWS..((t + 1) * TILE_ROWS).min(grid.height);
-            bake_tile(input, rows, &done)
-        })
+    let lut = Srgb8Lut::new();
+    let mut rgba = RgbaImage::new(grid.width, grid.height);
+    let mut covered = vec![0u16; w * h];
+    let mut lit = vec![0u16; w * h];
+    let mut supersampled = vec![false; w * h];
+    let t = TILE_ROWS as usize * w;
+    let tiles: Vec<Tile> = rgba
+        .par_chunks_mut(4 * t)
+        .zip(covered.par_chunks_mut(t))
+        .zip(lit.par_chunks_mut(t))
+        .zip(supersampled.par_chunks_mut(t))
+        .enumerate()
+        .map_init(
+            || Scratch::new(grid),
+            |scratch, (k, (((rgba, covered), lit), supersampled))| {
+                let k = k as u32;
+                let rows = k * TILE_ROWS..((k + 1) * TILE_ROWS).min(grid.height);
+                let out = TileOut {
+                    rgba,
+                    covered,
+                    lit,
+                    supersampled,
+                };
+                bake_tile(input, rows, &done, scratch, &lut, out)
+            },
+        )
         .collect();
     let mut stats = TextureStats {
         texels: (w * h) as u64,
         ..TextureStats::default()
     };
-    let mut rgb = Vec::with_capacity(w * h);
-    let mut covered = Vec::with_capacity(w * h);
-    let mut lit = Vec::with_capacity(w * h);
-    let mut supersampled = Vec::with_capacity(w * h);
     for t in tiles {
-        rgb.extend(t.rgb);
-        supersampled.extend(t.need);
-        covered.extend(t.covered);
-        lit.extend(t.lit);
         stats.supersampled_texels += t.supersampled;
         stats.shadow_rays += t.rays;
         stats.slide_texels_per_texel = stats.slide_texels_per_texel.max(t.footprint);
     }
     let chart: Vec<bool> = covered.iter().map(|&c| c > 0).collect();
-    let mut rgba = RgbaImage::new(grid.width, grid.height);
-    if chart.iter().all(|&c| c) {
-        for (px, c) in rgba.pixels_mut().zip(&rgb) {
-            *px = Rgba([c[0], c[1], c[2], 255]);
-        }
-    } else {
+    if !chart.iter().all(|&c| c) {
         let nearest = margin::nearest_within(&chart, w, h, input.margin);
-        for (i, px) in rgba.pixels_mut().enumerate() {
-            if let Some(j) = nearest[i] {
-                let c = rgb[j as usize];
-                *px = Rgba([c[0], c[1], c[2], 255]);
-                stats.margin_texels += u64::from(!chart[i]);
+        let px = rgba.as_mut();
+        for (i, j) in nearest.iter().enumerate() {
+            if let Some(j) = *j {
+                if !chart[i] {
+                    let j = j as usize;
+                    px.copy_within(4 * j..4 * j + 4, 4 * i);
+                    stats.margin_texels += 1;
+                }
             }
         }
     }
@@ -305,10 +323,38 @@ pub fn bake_texture(input: &TextureInput) -> BakedTexture {
     }
 }
 
+/// A tile's working buffers, kept from tile to tile on a thread.
+struct Scratch {
+    /// A band of sample hits (`n` sample rows of `w n`).
+    hits: Vec<Option<SampleHit>>,
+    /// One row of centre hits.
+    centre_hits: Vec<Option<SampleHit>>,
+    /// Which centres of a row may be lit.
+    mask: Vec<bool>,
+}
+
+impl Scratch {
+    fn new(grid: Grid) -> Scratch {
+        let w = grid.width as usize;
+        Scratch {
+            hits: vec![None; grid.row_samples() * grid.samples as usize],
+            centre_hits: vec![None; w],
+            mask: vec![true; w],
+        }
+    }
+}
+
 /// Bakes texel rows `rows`: their centres and those of the rows beside them (pass 1, when
 /// sampling is adaptive), then each row from its centres and, where they disagree nearby,
 /// every sample (pass 2); colours written 8-bit sRGB.
-fn bake_tile(input: &TextureInput, rows: std::ops::Range<u32>, done: &AtomicUsize) -> Tile {
+fn bake_tile(
+    input: &TextureInput,
+    rows: std::ops::Range<u32>,
+    done: &AtomicUsize,
+    scratch: &mut Scratch,
+    lut: &Srgb8Lut,
+    out: TileOut,
+) -> Tile {
     let grid = input.grid;
     let (w, h) = (grid.width as usize, grid.height);
     let adaptive = input.filter && grid.samples > 1;
@@ -317,42 +363,51 @@ fn bake_tile(input: &TextureInput, rows: std::ops::Range<u32>, done: &AtomicUsiz
     let first = rows.start.saturating_sub(1);
     let mut centres: Vec<Vec<Centre>> = Vec::new();
     if adaptive {
-        let mut hits = vec![None; w];
-        let mut mask = vec![true; w];
         for y in first..(rows.end + 1).min(h) {
             let mut rays = 0;
-            centres.push(centre_row(input, y, &mut hits, &mut mask, &mut rays));
+            let (hits, mask) = (&mut scratch.centre_hits, &mut scratch.mask);
+            centres.push(centre_row(input, y, hits, mask, &mut rays));
             if rows.contains(&y) {
                 tile.rays += rays;
             }
         }
     }
+    let keys: Vec<Vec<u128>> = centres
+        .iter()
+        .map(|r| r.iter().map(key).collect())
+        .collect();
     let none = vec![Centre::default(); w];
-    let lut = Srgb8Lut::new();
-    let mut hits = vec![None; grid.row_samples() * grid.samples as usize];
-    for y in rows.clone() {
+    let first_row = rows.start;
+    for y in rows {
         let k = (y - first) as usize;
-        let need: Vec<bool> = if adaptive {
-            let prev = (y > 0).then(|| centres[k - 1].as_slice());
-            let next = centres.get(k + 1).map(Vec::as_slice);
-            (0..w)
-                .map(|x| needs_samples(prev, &centres[k], next, x))
-                .collect()
+        let span = (y - first_row) as usize * w..(y - first_row + 1) as usize * w;
+        let need = &mut out.supersampled[span.clone()];
+        if adaptive {
+            let prev = (y > 0).then(|| keys[k - 1].as_slice());
+            let next = keys.get(k + 1).map(Vec::as_slice);
+            needs_samples(prev, &keys[k], next, need);
         } else {
-            vec![true; w]
-        };
-        let cur = if adaptive { &centres[k] } else { &none };
-        let r = bake_row(input, y, &need, cur, &mut hits);
-        for (c, &k) in r.colour.iter().zip(&r.covered) {
-            tile.rgb.push(if k > 0 {
-                c.map(|v| lut.encode(v))
-            } else {
-                [0; 3]
-            });
+            need.fill(true);
         }
-        tile.covered.extend(r.covered);
-        tile.lit.extend(r.lit);
-        tile.need.extend(need);
+        let cur = if adaptive { &centres[k] } else { &none };
+        let (covered, lit) = (&mut out.covered[span.clone()], &mut out.lit[span.clone()]);
+        let r = bake_row(input, y, need, cur, &mut scratch.hits, covered, lit);
+        let rgba = &mut out.rgba[4 * span.start..4 * span.end];
+        let mut last = ([f64::NAN; 3], [0u8; 3]);
+        for ((c, &k), px) in r
+            .colour
+            .iter()
+            .zip(covered.iter())
+            .zip(rgba.chunks_exact_mut(4))
+        {
+            if k == 0 {
+                continue;
+            }
+            if *c != last.0 {
+                last = (*c, c.map(|v| lut.encode(v)));
+            }
+            px.copy_from_slice(&[last.1[0], last.1[1], last.1[2], 255]);
+        }
         tile.supersampled += r.supersampled as u64;
         tile.rays += r.rays;
         tile.footprint = tile.footprint.max(r.footprint);
@@ -370,6 +425,8 @@ fn bake_row(
     need: &[bool],
     centres: &[Centre],
     hits: &mut [Option<SampleHit>],
+    covered: &mut [u16],
+    lit: &mut [u16],
 ) -> Row {
     let grid = input.grid;
     let n = grid.samples as usize;
@@ -378,8 +435,6 @@ fn bake_row(
     let full = (n * n) as u16;
     let mut row_out = Row {
         colour: vec![[0.0; 3]; w],
-        covered: vec![0; w],
-        lit: vec![0; w],
         supersampled: need.iter().filter(|&&x| x).count(),
         rays: 0,
         footprint: 0.0,
@@ -389,9 +444,9 @@ fn bake_row(
             continue;
         }
         row_out.colour[x] = c.colour.map(f64::from);
-        row_out.covered[x] = full;
+        covered[x] = full;
         if c.lit != 0 {
-            row_out.lit[x] = full;
+            lit[x] = full;
             row_out.footprint = row_out.footprint.max(f64::from(c.footprint));
         }
     }
@@ -417,9 +472,9 @@ fn bake_row(
                 for (s, ck) in sum.iter_mut().zip(c) {
                     *s += ck;
                 }
-                row_out.covered[texel] += 1;
+                covered[texel] += 1;
                 if lights.iter().any(Option::is_some) {
-                    row_out.lit[texel] += 1;
+                    lit[texel] += 1;
                     for l in lights.iter().flatten() {
                         row_out.footprint = row_out.footprint.max(l.footprint * n as f64);
                     }
@@ -428,7 +483,7 @@ fn bake_row(
         }
     }
     for (x, c) in row_out.colour.iter_mut().enumerate() {
-        let k = row_out.covered[x];
+        let k = covered[x];
         if need[x] && k > 0 {
             *c = c.map(|v| v / f64::from(k));
         }
