@@ -241,14 +241,22 @@ fn key(c: &Centre) -> u128 {
 fn needs_samples(prev: Option<&[u128]>, cur: &[u128], next: Option<&[u128]>, need: &mut [bool]) {
     let w = cur.len();
     let on = 1u128 << 96;
-    for ((x, &c), slot) in cur.iter().enumerate().zip(need.iter_mut()) {
-        let (x0, x1) = (x.saturating_sub(1), (x + 1).min(w - 1));
-        let differs = [prev, Some(cur), next]
-            .into_iter()
-            .flatten()
-            .any(|r| r[x0..=x1].iter().any(|&o| o != c));
+    // column x agrees with the centre row's key there (above and below, inside the texture)
+    let column =
+        |x: usize| prev.is_none_or(|p| p[x] == cur[x]) && next.is_none_or(|n| n[x] == cur[x]);
+    let mut here = column(0);
+    let mut right = w > 1 && column(1);
+    let mut left = true;
+    for (x, slot) in need.iter_mut().enumerate().take(w) {
+        let c = cur[x];
+        let agree = here
+            && (x == 0 || (left && cur[x - 1] == c))
+            && (x + 1 == w || (right && cur[x + 1] == c));
         let edge = x == 0 || prev.is_none() || x + 1 == w || next.is_none();
-        *slot = differs || (c & on != 0 && edge);
+        *slot = !agree || (c & on != 0 && edge);
+        left = here;
+        here = right;
+        right = x + 2 < w && column(x + 2);
     }
 }
 
@@ -489,4 +497,50 @@ fn bake_row(
         }
     }
     row_out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::math::rng::SplitMix64;
+
+    /// Against the definition, on random rows of few distinct keys (on and off the chart), at
+    /// the texture's top, bottom and inside.
+    #[test]
+    fn needs_samples_is_disagreement_with_a_neighbour_or_a_chart_edge() {
+        let mut rng = SplitMix64::new(3);
+        let on = 1u128 << 96;
+        for round in 0..300 {
+            let w = 1 + (rng.next_u64() % 12) as usize;
+            let mut row = || -> Vec<u128> {
+                (0..w)
+                    .map(|_| match rng.next_u64() % 4 {
+                        0 => 0,
+                        1 => on,
+                        2 => on | 1,
+                        _ => on | (1 << 64),
+                    })
+                    .collect()
+            };
+            let (a, b, c) = (row(), row(), row());
+            let prev = (round % 3 != 0).then_some(a.as_slice());
+            let next = (round % 3 != 1).then_some(c.as_slice());
+            let mut need = vec![false; w];
+            needs_samples(prev, &b, next, &mut need);
+            for x in 0..w {
+                let mut differs = false;
+                for r in [prev, Some(b.as_slice()), next].into_iter().flatten() {
+                    for o in &r[x.saturating_sub(1)..=(x + 1).min(w - 1)] {
+                        differs |= *o != b[x];
+                    }
+                }
+                let edge = x == 0 || x + 1 == w || prev.is_none() || next.is_none();
+                assert_eq!(
+                    need[x],
+                    differs || (b[x] & on != 0 && edge),
+                    "{x} {prev:?} {b:?} {next:?}"
+                );
+            }
+        }
+    }
 }
