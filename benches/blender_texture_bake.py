@@ -140,3 +140,5 @@ if ours_path:
                 diffs.append(abs(bp[k + ch] - op[k + ch]) * 255.0)
     print("UV_ERROR_SLIDE_TEXELS max %.3f mean %.3f over %d lit texels" % (max(errs), sum(errs) / len(errs), len(errs)))
     print("IMAGE_DIFF_8BIT max %.1f mean %.2f" % (max(diffs), sum(diffs) / len(diffs)))
+    # a black bake (seen with Blender 3.4 headless here) makes the difference meaningless
+    print("BLENDER_IMAGE_MEAN_8BIT %.2f" % (255.0 * sum(bp[0::4]) / (len(bp) / 4)))
