@@ -35,7 +35,9 @@ fn bench_scene(c: &mut Criterion, id: &str, scene: &Scene) {
     let mut group = c.benchmark_group("texture");
     group.sample_size(10);
     group.measurement_time(Duration::from_secs(5));
-    group.throughput(Throughput::Elements(u64::from(input.grid.width * input.grid.height)));
+    group.throughput(Throughput::Elements(u64::from(
+        input.grid.width * input.grid.height,
+    )));
     group.bench_function(id, |b| b.iter(|| black_box(bake_texture(&input))));
     group.finish();
 }
