@@ -15,8 +15,11 @@
 //! are filled from the nearest chart texel out to `margin` texels ([`margin`]) and left
 //! transparent black beyond. The result is 8-bit sRGB.
 //!
-//! Texel rows are baked in parallel (rayon), each on its own: the output is the same for any
-//! number of threads.
+//! Texel rows are baked in tiles of [`TILE_ROWS`], in parallel (rayon); each tile evaluates its
+//! own centres and those of the rows just above and below it, so tiles are independent and the
+//! output is the same for any number of threads. On a plane the centres no projector can light
+//! are proven so by linear tests ([`sample::TexProjector::maybe_lit`]) and not evaluated. Colours
+//! are encoded by an exact table ([`filter::Srgb8Lut`]).
 
 pub mod composite;
 pub mod filter;
@@ -124,7 +127,7 @@ struct Row {
 
 /// Texel rows per tile: a tile evaluates its rows' centres and one row above and below it, so
 /// tiles are independent (and the result the same for any number of threads).
-const TILE_ROWS: u32 = 16;
+pub const TILE_ROWS: u32 = 16;
 
 /// One tile's counts (its texels are written into the texture's buffers).
 #[derive(Default)]
