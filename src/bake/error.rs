@@ -11,7 +11,7 @@ use glam::{DVec2, DVec3};
 
 use crate::geom::Ray;
 use crate::surface::{
-    IntersectMethod, PIN_RELATIVE_TOLERANCE, PosedSurface, SurfaceParam, SurfacePoint,
+    IntersectMethod, PIN_RELATIVE_TOLERANCE, PinRequest, PosedSurface, SurfaceParam, SurfacePoint,
 };
 
 /// Barycentric sample points per triangle: the three edge midpoints, the centroid and the three
@@ -76,6 +76,44 @@ impl<F: Fn(DVec3) -> Option<DVec2>> ErrorProbe<'_, F> {
     pub fn triangle(&self, v: [&UvVertex; 3], out: &mut [f64; 7]) -> TriangleError {
         let mut result = TriangleError::default();
         let all_flat = v.iter().all(|p| p.at.param == SurfaceParam::Flat);
+        // the true point of each sample (`None`: not found, a fallback measured as no error)
+        let mut truth = [Some(DVec3::ZERO); 7];
+        if all_flat {
+            for (k, w) in SAMPLES.iter().enumerate() {
+                let flat = v[0].at.point * w[0] + v[1].at.point * w[1] + v[2].at.point * w[2];
+                truth[k] = if self.flat_pieces_exact {
+                    Some(flat)
+                } else {
+                    self.mesh_point_near(flat, &v)
+                };
+            }
+        } else {
+            self.true_points(v, &mut truth, &mut result);
+        }
+        for (k, w) in SAMPLES.iter().enumerate() {
+            let shown = v[0].uv * w[0] + v[1].uv * w[1] + v[2].uv * w[2];
+            let e = match truth[k].and_then(|p| (self.exact_uv)(p)) {
+                Some(uv) => ((uv - shown) * self.texels).length(),
+                None => {
+                    result.fallbacks += 1;
+                    0.0
+                }
+            };
+            out[k] = e;
+            result.max = result.max.max(e);
+        }
+        result
+    }
+
+    /// The true surface points of the samples of a triangle with a corner on a patch (see the
+    /// module docs), counting the samples that fall back in `result`. The pins to a thousandth
+    /// of a texel are run together ([`PosedSurface::pin_patches_to_lines`]).
+    fn true_points(
+        &self,
+        v: [&UvVertex; 3],
+        truth: &mut [Option<DVec3>; 7],
+        result: &mut TriangleError,
+    ) {
         // World length of one texel across this triangle, to set the pinning's accuracy (only
         // samples that are pinned need it).
         let world_per_texel = || {
@@ -89,29 +127,22 @@ impl<F: Fn(DVec3) -> Option<DVec2>> ErrorProbe<'_, F> {
             (texel > 0.0 && world > 0.0).then(|| world / texel)
         };
         let mut per_texel: Option<Option<f64>> = None;
+        let mut requests = [PinRequest {
+            origin: DVec3::ZERO,
+            dir: DVec3::ZERO,
+            patch: 0,
+            uv: DVec2::ZERO,
+            near: DVec3::ZERO,
+            tolerance: 0.0,
+        }; 7];
+        // per request: its sample, and the flat point and normal to fall back on
+        let mut pinned_of = [(0usize, DVec3::ZERO, DVec3::ZERO); 7];
+        let mut n = 0;
         for (k, w) in SAMPLES.iter().enumerate() {
-            let shown = v[0].uv * w[0] + v[1].uv * w[1] + v[2].uv * w[2];
             let flat = v[0].at.point * w[0] + v[1].at.point * w[1] + v[2].at.point * w[2];
-            if all_flat {
-                let truth = if self.flat_pieces_exact {
-                    Some(flat)
-                } else {
-                    self.mesh_point_near(flat, &v)
-                };
-                let e = match truth.and_then(|p| (self.exact_uv)(p)) {
-                    Some(uv) => ((uv - shown) * self.texels).length(),
-                    None => {
-                        result.fallbacks += 1;
-                        0.0
-                    }
-                };
-                out[k] = e;
-                result.max = result.max.max(e);
-                continue;
-            }
             let weighted = [(&v[0].at, w[0]), (&v[1].at, w[1]), (&v[2].at, w[2])];
             let view = flat - self.eye;
-            let truth = match self.surface.blend_param(&weighted) {
+            match self.surface.blend_param(&weighted) {
                 // The common case: Newton from the blended parameter, to a thousandth of a texel.
                 Some(param) => {
                     let normal =
@@ -127,23 +158,16 @@ impl<F: Fn(DVec3) -> Option<DVec2>> ErrorProbe<'_, F> {
                         Some(r) => PROBE_PIN_TEXELS * r,
                         None => PIN_RELATIVE_TOLERANCE * self.surface.scale(),
                     };
-                    self.surface
-                        .pin_patch_to_line(origin, dir, param, flat, tolerance)
-                        .map(|(_, q)| q.point)
-                        .or_else(|| {
-                            result.fallbacks += 1;
-                            self.surface
-                                .eval(
-                                    SurfaceParam::Patch {
-                                        patch: param.0,
-                                        uv: param.1,
-                                    },
-                                    flat,
-                                    normal,
-                                )
-                                .map(|q| q.point)
-                        })
-                        .unwrap_or(flat)
+                    requests[n] = PinRequest {
+                        origin,
+                        dir,
+                        patch: param.0,
+                        uv: param.1,
+                        near: flat,
+                        tolerance,
+                    };
+                    pinned_of[n] = (k, flat, normal);
+                    n += 1;
                 }
                 None => {
                     let guess = self.surface.blend(&weighted);
@@ -153,26 +177,36 @@ impl<F: Fn(DVec3) -> Option<DVec2>> ErrorProbe<'_, F> {
                     } else {
                         (self.eye, view)
                     };
-                    match self.surface.pin_to_line(origin, dir, &guess) {
+                    truth[k] = Some(match self.surface.pin_to_line(origin, dir, &guess) {
                         Some((_, q)) => q.point,
                         None => {
                             result.fallbacks += 1;
                             guess.point
                         }
-                    }
+                    });
                 }
-            };
-            let e = match (self.exact_uv)(truth) {
-                Some(uv) => ((uv - shown) * self.texels).length(),
+            }
+        }
+        let mut pinned = [None; 7];
+        self.surface
+            .pin_patches_to_lines(&requests[..n], &mut pinned[..n]);
+        for (i, q) in pinned[..n].iter().enumerate() {
+            let (k, flat, normal) = pinned_of[i];
+            let r = &requests[i];
+            truth[k] = Some(match q {
+                Some(q) => *q,
                 None => {
                     result.fallbacks += 1;
-                    0.0
+                    let at = SurfaceParam::Patch {
+                        patch: r.patch,
+                        uv: r.uv,
+                    };
+                    self.surface
+                        .eval(at, flat, normal)
+                        .map_or(flat, |q| q.point)
                 }
-            };
-            out[k] = e;
-            result.max = result.max.max(e);
+            });
         }
-        result
     }
 
     /// The mesh point on the eye's ray through `flat` nearest to it (a flat triangle whose

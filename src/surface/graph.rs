@@ -22,11 +22,12 @@ use super::heightfield::HeightBounds;
 use super::implicit::{IntersectMethod, march_2003, newton_2003};
 use super::single_hit::{SingleHit, prove_graph};
 use super::{
-    LocalSurface, PatchPoint, RayHit, SurfaceParam, SurfacePoint, Tessellation, grid_patch,
+    LocalSurface, PatchJet, PatchPoint, RayHit, SurfaceParam, SurfacePoint, Tessellation,
+    grid_patch,
 };
 use crate::geom::poly::first_root_in;
 use crate::geom::{Aabb, Ray};
-use crate::math::expr::{Expr, ExprSet};
+use crate::math::expr::{Expr, ExprSet, LANES};
 use crate::math::interval::Interval;
 
 /// Samples per tessellation cell (per axis) when the cells' height bounds are measured.
@@ -192,6 +193,21 @@ impl LocalSurface for Graph {
         let [z, zx, zy] = out;
         (z.is_finite() && zx.is_finite() && zy.is_finite())
             .then(|| graph_point(uv, z, DVec2::new(zx, zy)))
+    }
+    /// The height and gradient of the four points in one pass of the program, `sin` and `cos`
+    /// by polynomials ([`ExprSet::eval_lanes_fast`]).
+    fn eval_patch_lanes(&self, _patch: u32, uv: &[DVec2; LANES]) -> [Option<PatchJet>; LANES] {
+        let values = [uv.map(|p| p.x), uv.map(|p| p.y), [self.t; LANES]];
+        let mut out = [[0.0; LANES]; 3];
+        self.with_gradient.eval_lanes_fast(&values, &mut out);
+        std::array::from_fn(|k| {
+            let [z, zx, zy] = [out[0][k], out[1][k], out[2][k]];
+            (z.is_finite() && zx.is_finite() && zy.is_finite()).then(|| PatchJet {
+                point: DVec3::new(uv[k].x, uv[k].y, z),
+                du: DVec3::new(1.0, 0.0, zx),
+                dv: DVec3::new(0.0, 1.0, zy),
+            })
+        })
     }
     fn tessellate(&self, resolution: [u32; 2]) -> Tessellation {
         let mut t = Tessellation::default();

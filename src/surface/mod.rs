@@ -19,6 +19,7 @@ mod implicit;
 mod mesh;
 pub mod mesh_io;
 mod parametric;
+mod pin;
 pub mod single_hit;
 
 pub use analytic::{BoxSurface, PlaneSurface, Sphere, Torus};
@@ -26,6 +27,7 @@ pub use graph::{Graph, HEIGHT_SAMPLES_PER_CELL, QuarticGraph};
 pub use implicit::IntersectMethod;
 pub use mesh::MeshSurface;
 pub use parametric::Parametric;
+pub use pin::{PatchJet, PinRequest};
 
 use glam::{DVec2, DVec3};
 pub use single_hit::{PosedSingleHit, SingleHit};
@@ -115,6 +117,24 @@ pub trait LocalSurface: Send + Sync + std::fmt::Debug {
     /// The point of a patch, with derivatives; `None` outside the patch's domain or for flat
     /// kinds.
     fn eval_patch(&self, patch: u32, uv: DVec2) -> Option<PatchPoint>;
+
+    /// [`LocalSurface::eval_patch`] without the normal at [`LANES`](crate::math::expr::LANES)
+    /// parameters of one patch at once, for bulk callers that need the points to about a unit
+    /// in the last place only (the error probe's pins, [`PosedSurface::pin_patches_to_lines`]).
+    /// Point by point unless the kind evaluates groups faster.
+    fn eval_patch_lanes(
+        &self,
+        patch: u32,
+        uv: &[DVec2; crate::math::expr::LANES],
+    ) -> [Option<PatchJet>; crate::math::expr::LANES] {
+        uv.map(|uv| {
+            self.eval_patch(patch, uv).map(|p| PatchJet {
+                point: p.point,
+                du: p.du,
+                dv: p.dv,
+            })
+        })
+    }
 
     /// The surface's own triangulation at `resolution` cells per patch (meshes keep theirs).
     fn tessellate(&self, resolution: [u32; 2]) -> Tessellation;

@@ -69,6 +69,7 @@ mod bounds;
 mod compile;
 mod derivative;
 mod eval;
+mod lanes;
 mod parse;
 mod simplify;
 mod tree;
@@ -83,6 +84,7 @@ use bounds::node_bounds;
 use compile::compile;
 use derivative::diff;
 use eval::Program;
+pub use lanes::{LANES, Lanes};
 use parse::Parser;
 use tree::{Node, Show};
 
@@ -291,6 +293,37 @@ impl ExprSet {
             out[0] = self.program.exec(values, &mut []);
         } else if self.len > 1 {
             self.program.exec(values, out);
+        }
+    }
+
+    /// [`ExprSet::eval_into`] at [`LANES`] points at once: `values[i][k]` is variable `i` at
+    /// point `k`, and `out[j][k]` becomes output `j` there, bit for bit what
+    /// [`ExprSet::eval_into`] gives at that point alone. Where `values` or `out` is too short,
+    /// the outputs that fit are set to NaN.
+    #[inline]
+    pub fn eval_lanes(&self, values: &[Lanes], out: &mut [Lanes]) {
+        self.exec_lanes::<lanes::Libm>(values, out);
+    }
+
+    /// [`ExprSet::eval_lanes`] with `sin` and `cos` evaluated for all points together by
+    /// polynomials (the `lanes` module: within about one unit in the last place of the
+    /// platform's, not bit for bit): for bulk evaluations whose results only need that accuracy
+    /// (the error probe's pins).
+    #[inline]
+    pub fn eval_lanes_fast(&self, values: &[Lanes], out: &mut [Lanes]) {
+        self.exec_lanes::<lanes::Poly>(values, out);
+    }
+
+    #[inline(always)]
+    fn exec_lanes<T: lanes::SinCos>(&self, values: &[Lanes], out: &mut [Lanes]) {
+        if values.len() < self.program.needs || out.len() < self.len {
+            out.fill([f64::NAN; LANES]);
+            return;
+        }
+        if self.len == 1 {
+            out[0] = self.program.exec_lanes::<T>(values, &mut []);
+        } else if self.len > 1 {
+            self.program.exec_lanes::<T>(values, out);
         }
     }
 

@@ -1,0 +1,287 @@
+//! The evaluator on [`LANES`] points at once: the same bytecode as [`super::eval`], each
+//! instruction applied to a group of values (one per point), so the dispatch of an instruction
+//! is paid once per group and the arithmetic runs as SIMD where the compiler can.
+//!
+//! Two flavours of `sin` and `cos` (the only functions a graph's height and gradient need in
+//! bulk): [`Libm`] calls the platform's `sin_cos` lane by lane, so every lane is bit for bit the
+//! scalar [`super::ExprSet::eval_into`]; [`Poly`] evaluates them for all lanes together with
+//! the fdlibm (musl) kernels after a Cody-Waite reduction by `pi/2` (within one unit in the last
+//! place of the true value on `|x| < 2^19 pi/2`; other lanes and non-finite ones take libm). Every
+//! other function goes lane by lane through the scalar one.
+
+use super::eval::{INLINE, Op, Program, SMALL};
+use super::tree::{sign, step};
+
+/// Points per group.
+pub const LANES: usize = 4;
+
+/// One value per point of a group.
+pub type Lanes = [f64; LANES];
+
+/// How a group's `sin` and `cos` are computed.
+pub(super) trait SinCos {
+    /// `(sin x, cos x)` of each lane.
+    fn sin_cos(x: Lanes) -> (Lanes, Lanes);
+}
+
+/// The platform's `sin_cos`, lane by lane (bit for bit the scalar evaluator).
+pub(super) struct Libm;
+
+impl SinCos for Libm {
+    #[inline(always)]
+    fn sin_cos(x: Lanes) -> (Lanes, Lanes) {
+        let mut s = [0.0; LANES];
+        let mut c = [0.0; LANES];
+        for k in 0..LANES {
+            (s[k], c[k]) = x[k].sin_cos();
+        }
+        (s, c)
+    }
+}
+
+/// All lanes together by polynomials (see the module docs).
+pub(super) struct Poly;
+
+impl SinCos for Poly {
+    #[inline(always)]
+    fn sin_cos(x: Lanes) -> (Lanes, Lanes) {
+        sin_cos_poly(x)
+    }
+}
+
+/// Largest `|x|` the Cody-Waite reduction of [`sin_cos_poly`] takes (`2^19 pi/2`): the multiple
+/// of `pi/2` times the first 33 bits of `pi/2` is exact below it.
+const POLY_LIMIT: f64 = 823_549.6;
+
+/// `sin` and `cos` of four values together (fdlibm's `__rem_pio2` medium case with both
+/// correction rounds, and musl's `__sin` / `__cos` kernels), libm for lanes beyond
+/// [`POLY_LIMIT`] or not finite.
+#[inline(always)]
+pub(super) fn sin_cos_poly(x: Lanes) -> (Lanes, Lanes) {
+    const INV_PIO2: f64 = 6.366_197_723_675_813_824_33e-1;
+    const PIO2_1: f64 = 1.570_796_326_734_125_614_17e0;
+    const PIO2_2: f64 = 6.077_100_506_303_965_976_60e-11;
+    const PIO2_2T: f64 = 2.022_266_248_795_950_631_54e-21;
+    // 1.5 * 2^52: adding it rounds to an integer (ties to even), kept in the low mantissa bits
+    const ROUND: f64 = 6_755_399_441_055_744.0;
+    const S1: f64 = -1.666_666_666_666_663_243_48e-1;
+    const S2: f64 = 8.333_333_333_322_489_461_24e-3;
+    const S3: f64 = -1.984_126_982_985_794_931_34e-4;
+    const S4: f64 = 2.755_731_370_707_006_767_89e-6;
+    const S5: f64 = -2.505_076_025_340_686_341_95e-8;
+    const S6: f64 = 1.589_690_995_211_550_102_21e-10;
+    const C1: f64 = 4.166_666_666_666_660_190_37e-2;
+    const C2: f64 = -1.388_888_888_887_410_957_49e-3;
+    const C3: f64 = 2.480_158_728_947_672_941_78e-5;
+    const C4: f64 = -2.755_731_435_139_066_330_35e-7;
+    const C5: f64 = 2.087_572_321_298_174_827_90e-9;
+    const C6: f64 = -1.135_964_755_778_819_482_65e-11;
+    let mut s = [0.0; LANES];
+    let mut c = [0.0; LANES];
+    let mut wide = false;
+    for k in 0..LANES {
+        let xk = x[k];
+        wide |= !(xk.abs() <= POLY_LIMIT);
+        let shifted = xk * INV_PIO2 + ROUND;
+        let q = shifted.to_bits();
+        let n = shifted - ROUND;
+        // x - n pi/2 as y0 + y1, to about 118 bits
+        let t = xk - n * PIO2_1;
+        let w = n * PIO2_2;
+        let r = t - w;
+        let w = n * PIO2_2T - ((t - r) - w);
+        let y0 = r - w;
+        let y1 = (r - y0) - w;
+        // the kernels on [-pi/4, pi/4]
+        let z = y0 * y0;
+        let v = z * y0;
+        let rs = S2 + z * (S3 + z * (S4 + z * (S5 + z * S6)));
+        let sin = y0 - ((z * (0.5 * y1 - v * rs) - y1) - v * S1);
+        let w4 = z * z;
+        let rc = z * (C1 + z * (C2 + z * C3)) + w4 * w4 * (C4 + z * (C5 + z * C6));
+        let hz = 0.5 * z;
+        let one = 1.0 - hz;
+        let cos = one + (((1.0 - one) - hz) + (z * rc - y0 * y1));
+        // quadrant: swap on odd, sign of sin on 2 and 3, of cos on 1 and 2
+        let (a, b) = if q & 1 == 0 { (sin, cos) } else { (cos, sin) };
+        let sa = f64::from_bits(((q >> 1) & 1) << 63);
+        let sb = f64::from_bits((((q + 1) >> 1) & 1) << 63);
+        s[k] = f64::from_bits(a.to_bits() ^ sa.to_bits());
+        c[k] = f64::from_bits(b.to_bits() ^ sb.to_bits());
+    }
+    if wide {
+        for k in 0..LANES {
+            if !(x[k].abs() <= POLY_LIMIT) {
+                (s[k], c[k]) = x[k].sin_cos();
+            }
+        }
+    }
+    (s, c)
+}
+
+/// Registers and the operand stack of one run, as groups.
+trait Slots {
+    fn get(&self, i: usize) -> Lanes;
+    fn set(&mut self, i: usize, value: Lanes);
+}
+
+impl<const N: usize> Slots for [Lanes; N] {
+    #[inline(always)]
+    fn get(&self, i: usize) -> Lanes {
+        const { assert!(N.is_power_of_two()) };
+        self[i & (N - 1)]
+    }
+    #[inline(always)]
+    fn set(&mut self, i: usize, value: Lanes) {
+        const { assert!(N.is_power_of_two()) };
+        self[i & (N - 1)] = value;
+    }
+}
+
+impl Slots for [Lanes] {
+    #[inline(always)]
+    fn get(&self, i: usize) -> Lanes {
+        self[i]
+    }
+    #[inline(always)]
+    fn set(&mut self, i: usize, value: Lanes) {
+        self[i] = value;
+    }
+}
+
+impl Program {
+    /// [`Program::exec`] on groups: `values[i]` holds variable `i` of each lane; output `k` goes
+    /// to `out[k]`. `values.len() >= self.needs` and `out` long enough must hold (callers check).
+    #[inline(always)]
+    pub(super) fn exec_lanes<T: SinCos>(&self, values: &[Lanes], out: &mut [Lanes]) -> Lanes {
+        let n = self.needs;
+        if self.stack <= SMALL && self.regs <= SMALL {
+            let mut regs = [[0.0; LANES]; SMALL];
+            let mut stack = [[0.0; LANES]; SMALL];
+            regs[..n].copy_from_slice(&values[..n]);
+            run::<T, _>(&self.code, &mut regs, &mut stack, out)
+        } else if self.stack <= INLINE && self.regs <= INLINE {
+            let mut regs = [[0.0; LANES]; INLINE];
+            let mut stack = [[0.0; LANES]; INLINE];
+            regs[..n].copy_from_slice(&values[..n]);
+            run::<T, _>(&self.code, &mut regs, &mut stack, out)
+        } else {
+            let mut regs = vec![[0.0; LANES]; self.regs.max(n)];
+            let mut stack = vec![[0.0; LANES]; self.stack];
+            regs[..n].copy_from_slice(&values[..n]);
+            run::<T, [Lanes]>(&self.code, &mut regs[..], &mut stack[..], out)
+        }
+    }
+}
+
+/// Each lane of `a` and `b` through `f`.
+#[inline(always)]
+fn zip(a: Lanes, b: Lanes, f: impl Fn(f64, f64) -> f64) -> Lanes {
+    let mut o = [0.0; LANES];
+    for k in 0..LANES {
+        o[k] = f(a[k], b[k]);
+    }
+    o
+}
+
+/// Each lane of `a` through `f`.
+#[inline(always)]
+fn map(a: Lanes, f: impl Fn(f64) -> f64) -> Lanes {
+    let mut o = [0.0; LANES];
+    for k in 0..LANES {
+        o[k] = f(a[k]);
+    }
+    o
+}
+
+/// The group version of `eval::run`: every instruction does to each lane what the scalar
+/// machine does to its one value, in the same order, so each lane's arithmetic is the scalar's.
+#[inline(always)]
+fn run<T: SinCos, S: Slots + ?Sized>(
+    code: &[Op],
+    r: &mut S,
+    stack: &mut S,
+    out: &mut [Lanes],
+) -> Lanes {
+    let mut acc = [0.0_f64; LANES];
+    let mut sp = 0_usize;
+    macro_rules! pop {
+        () => {{
+            sp -= 1;
+            stack.get(sp)
+        }};
+    }
+    macro_rules! push {
+        ($v:expr) => {{
+            stack.set(sp, acc);
+            sp += 1;
+            acc = $v;
+        }};
+    }
+    for op in code {
+        match *op {
+            Op::PushC(k) => push!([k; LANES]),
+            Op::PushR(i) => push!(r.get(i as usize)),
+            Op::PushRMulC(i, k) => push!(map(r.get(i as usize), |v| k * v)),
+            Op::Save(i) => r.set(i as usize, acc),
+            Op::Add => acc = zip(acc, pop!(), |a, b| a + b),
+            Op::Sub => acc = zip(pop!(), acc, |a, b| a - b),
+            Op::Mul => acc = zip(acc, pop!(), |a, b| a * b),
+            Op::Div => acc = zip(pop!(), acc, |a, b| a / b),
+            Op::Pow => acc = zip(pop!(), acc, f64::powf),
+            Op::AddC(k) => acc = map(acc, |a| a + k),
+            Op::MulC(k) => acc = map(acc, |a| a * k),
+            Op::CSub(k) => acc = map(acc, |a| k - a),
+            Op::DivC(k) => acc = map(acc, |a| a / k),
+            Op::CDiv(k) => acc = map(acc, |a| k / a),
+            Op::PowC(k) => acc = map(acc, |a| a.powf(k)),
+            Op::CPow(k) => acc = map(acc, |a| k.powf(a)),
+            Op::AddR(i) => acc = zip(acc, r.get(i as usize), |a, b| a + b),
+            Op::SubR(i) => acc = zip(acc, r.get(i as usize), |a, b| a - b),
+            Op::RSub(i) => acc = zip(r.get(i as usize), acc, |a, b| a - b),
+            Op::MulR(i) => acc = zip(acc, r.get(i as usize), |a, b| a * b),
+            Op::DivR(i) => acc = zip(acc, r.get(i as usize), |a, b| a / b),
+            Op::RDiv(i) => acc = zip(r.get(i as usize), acc, |a, b| a / b),
+            Op::MulCAddR(k, i) => acc = zip(acc, r.get(i as usize), |a, b| a * k + b),
+            Op::AddRMulC(i, k) => acc = zip(acc, r.get(i as usize), |a, b| a + k * b),
+            Op::Neg => acc = map(acc, |a| -a),
+            Op::Square => acc = map(acc, |a| a * a),
+            Op::Cube => acc = map(acc, |a| a * a * a),
+            Op::PowI(n) => acc = map(acc, |a| a.powi(n)),
+            Op::Sin => acc = T::sin_cos(acc).0,
+            Op::Cos => acc = T::sin_cos(acc).1,
+            Op::SinSaveCos(i) => {
+                let (sin, cos) = T::sin_cos(acc);
+                r.set(i as usize, cos);
+                acc = sin;
+            }
+            Op::CosSaveSin(i) => {
+                let (sin, cos) = T::sin_cos(acc);
+                r.set(i as usize, sin);
+                acc = cos;
+            }
+            Op::Tan => acc = map(acc, f64::tan),
+            Op::Asin => acc = map(acc, f64::asin),
+            Op::Acos => acc = map(acc, f64::acos),
+            Op::Atan => acc = map(acc, f64::atan),
+            Op::Sinh => acc = map(acc, f64::sinh),
+            Op::Cosh => acc = map(acc, f64::cosh),
+            Op::Tanh => acc = map(acc, f64::tanh),
+            Op::Exp => acc = map(acc, f64::exp),
+            Op::Ln => acc = map(acc, f64::ln),
+            Op::Log10 => acc = map(acc, f64::log10),
+            Op::Sqrt => acc = map(acc, f64::sqrt),
+            Op::Abs => acc = map(acc, f64::abs),
+            Op::Sign => acc = map(acc, sign),
+            Op::Step => acc = map(acc, step),
+            Op::Atan2 => acc = zip(pop!(), acc, f64::atan2),
+            Op::Min => acc = zip(pop!(), acc, f64::min),
+            Op::Max => acc = zip(pop!(), acc, f64::max),
+            Op::Out(k) => {
+                out[k as usize] = acc;
+                acc = pop!();
+            }
+        }
+    }
+    acc
+}

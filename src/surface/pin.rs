@@ -1,0 +1,147 @@
+//! Many pins at once: [`PosedSurface::pin_patch_to_line`] for a list of lines, run as groups of
+//! [`LANES`] Newton iterations in step, so the kind evaluates each group's points together
+//! ([`LocalSurface::eval_patch_lanes`]: one pass of a graph's expression for four points, with
+//! `sin` and `cos` by polynomials for all four). Each lane follows the scalar iteration's steps
+//! and stopping rule exactly; only the evaluation may differ from the scalar one, by about a unit
+//! in the last place where the kind uses the polynomial `sin` and `cos`.
+
+use glam::{DVec2, DVec3};
+
+use super::{PIN_ACCEPT_FACTOR, PIN_MAX_STEPS, PosedSurface};
+use crate::geom::solve3;
+use crate::math::expr::LANES;
+
+/// A patch point with its partial derivatives and no normal: what Newton needs
+/// ([`super::LocalSurface::eval_patch_lanes`]).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct PatchJet {
+    /// Position `S(u, v)`.
+    pub point: DVec3,
+    /// `dS/du`.
+    pub du: DVec3,
+    /// `dS/dv`.
+    pub dv: DVec3,
+}
+
+/// One pin of [`PosedSurface::pin_patches_to_lines`]: the arguments of
+/// [`PosedSurface::pin_patch_to_line`].
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct PinRequest {
+    /// A point of the line.
+    pub origin: DVec3,
+    /// The line's direction (any length but zero).
+    pub dir: DVec3,
+    /// The patch Newton moves on.
+    pub patch: u32,
+    /// Where on the patch Newton starts.
+    pub uv: DVec2,
+    /// A point near the answer: `s` starts at its foot on the line.
+    pub near: DVec3,
+    /// How close to the line the point must come, world units (positive).
+    pub tolerance: f64,
+}
+
+/// One lane's Newton state, in the surface's local frame.
+#[derive(Clone, Copy)]
+struct Lane {
+    origin: DVec3,
+    dir: DVec3,
+    tolerance: f64,
+    uv: DVec2,
+    s: f64,
+    /// Still iterating.
+    active: bool,
+}
+
+impl PosedSurface {
+    /// The point [`PosedSurface::pin_patch_to_line`] pins for each request: `out[i]` for
+    /// `requests[i]` (`None` where Newton fails). Newton runs in the surface's local frame (the
+    /// line and the tolerance mapped there once), with the same steps and stopping rule; the
+    /// points may differ from the scalar pin's in the last bits. `out` must be as long as
+    /// `requests`.
+    pub fn pin_patches_to_lines(&self, requests: &[PinRequest], out: &mut [Option<DVec3>]) {
+        assert_eq!(requests.len(), out.len(), "one answer per request");
+        for (group, answers) in requests.chunks(LANES).zip(out.chunks_mut(LANES)) {
+            let patch = group[0].patch;
+            if group.iter().all(|r| r.patch == patch) {
+                self.pin_group(group, answers);
+            } else {
+                for (r, a) in group.iter().zip(answers.iter_mut()) {
+                    *a = self
+                        .pin_patch_to_line(r.origin, r.dir, (r.patch, r.uv), r.near, r.tolerance)
+                        .map(|(_, q)| q.point);
+                }
+            }
+        }
+    }
+
+    /// Up to [`LANES`] requests on one patch, in step (see the module docs).
+    fn pin_group(&self, group: &[PinRequest], out: &mut [Option<DVec3>]) {
+        let patch = group[0].patch;
+        let t = &self.transform;
+        let mut lanes = [Lane {
+            origin: DVec3::ZERO,
+            dir: DVec3::ZERO,
+            tolerance: 0.0,
+            uv: group[0].uv,
+            s: 0.0,
+            active: false,
+        }; LANES];
+        for (k, r) in group.iter().enumerate() {
+            out[k] = None;
+            let dd = r.dir.length_squared();
+            let ok = dd > 0.0 && r.tolerance > 0.0;
+            lanes[k] = Lane {
+                origin: t.inverse_point(r.origin),
+                dir: t.inverse_vector(r.dir),
+                tolerance: r.tolerance / t.scale,
+                uv: r.uv,
+                s: if ok {
+                    (r.near - r.origin).dot(r.dir) / dd
+                } else {
+                    0.0
+                },
+                active: ok,
+            };
+        }
+        for step in 0..=PIN_MAX_STEPS {
+            let points = self.local.eval_patch_lanes(patch, &lanes.map(|l| l.uv));
+            let mut any = false;
+            for (k, lane) in lanes.iter_mut().enumerate() {
+                if !lane.active {
+                    continue;
+                }
+                let Some(p) = points[k] else {
+                    lane.active = false;
+                    continue;
+                };
+                let residual = (p.point - (lane.origin + lane.dir * lane.s)).length();
+                if step == PIN_MAX_STEPS || residual <= lane.tolerance {
+                    let accept = if step == PIN_MAX_STEPS {
+                        lane.tolerance * PIN_ACCEPT_FACTOR
+                    } else {
+                        lane.tolerance
+                    };
+                    if residual <= accept {
+                        out[k] = Some(t.point(p.point));
+                    }
+                    lane.active = false;
+                } else if let Some(d) = solve3(
+                    p.du,
+                    p.dv,
+                    -lane.dir,
+                    (lane.origin + lane.dir * lane.s) - p.point,
+                ) {
+                    lane.uv += DVec2::new(d.x, d.y);
+                    lane.s += d.z;
+                    any = true;
+                } else {
+                    lane.active = false;
+                }
+            }
+            if !any {
+                break;
+            }
+        }
+    }
+}
