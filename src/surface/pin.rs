@@ -145,3 +145,86 @@ impl PosedSurface {
         }
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::geom::Similarity;
+    use crate::math::expr::Expr;
+    use crate::math::rng::SplitMix64;
+    use crate::surface::Graph;
+    use glam::DQuat;
+
+    /// On a moved, scaled and turned graph, each grouped pin lies on the surface, within the
+    /// tolerance of its line, and within a few tolerances of the scalar pin of the same request
+    /// (Newton from the same start to the same root); a group mixing patches, failing and
+    /// degenerate requests answers each one as the scalar pin does.
+    #[test]
+    fn grouped_pins_agree_with_the_scalar_pin() {
+        let f = Expr::parse(
+            "0.5*sin(x + 1.3*t) + 0.2*sin(2*x + 0.9*t) + 0.3*cos(y + 1.1*t)",
+            &["x", "y", "t"],
+        )
+        .unwrap();
+        let graph = Graph::new(&f, 0.7, [-9.0, 9.0], [-8.0, 10.0], [16, 16]);
+        let transform = Similarity {
+            rotation: DQuat::from_rotation_z(0.3) * DQuat::from_rotation_x(0.2),
+            scale: 1.7,
+            translation: DVec3::new(1.0, -2.0, 0.5),
+        };
+        let surface = PosedSurface::new("sheet", Box::new(graph), transform);
+        let eye = DVec3::new(3.0, -25.0, 15.0);
+        let mut rng = SplitMix64::new(5);
+        let mut requests = Vec::new();
+        for _ in 0..403 {
+            let uv = DVec2::new(rng.range(-8.0, 8.0), rng.range(-7.0, 9.0));
+            let on = surface.eval_patch(0, uv).unwrap().point;
+            let near = on + DVec3::new(rng.range(-0.05, 0.05), rng.range(-0.05, 0.05), 0.1);
+            requests.push(PinRequest {
+                origin: eye,
+                dir: near - eye,
+                patch: 0,
+                uv: uv + DVec2::new(0.01, -0.02),
+                near,
+                tolerance: 10f64.powf(rng.range(-9.0, -3.0)),
+            });
+        }
+        // a degenerate line and a tolerance of zero fail, as in the scalar pin
+        requests[7].dir = DVec3::ZERO;
+        requests[12].tolerance = 0.0;
+        let mut out = vec![None; requests.len()];
+        surface.pin_patches_to_lines(&requests, &mut out);
+        let mut found = 0;
+        for (r, got) in requests.iter().zip(&out) {
+            let scalar =
+                surface.pin_patch_to_line(r.origin, r.dir, (r.patch, r.uv), r.near, r.tolerance);
+            match (got, scalar) {
+                (Some(p), Some((_, q))) => {
+                    found += 1;
+                    assert!(
+                        (*p - q.point).length() <= 4.0 * r.tolerance + 1e-12,
+                        "{p} vs {}",
+                        q.point
+                    );
+                    let foot =
+                        r.origin + r.dir * (*p - r.origin).dot(r.dir) / r.dir.length_squared();
+                    assert!(
+                        (*p - foot).length() <= r.tolerance * 1.000001,
+                        "off the line"
+                    );
+                    let local = surface.transform.inverse_point(*p);
+                    let z = f.eval(&[local.x, local.y, 0.7]);
+                    assert!(
+                        (local.z - z).abs() <= 1e-12,
+                        "off the surface by {}",
+                        local.z - z
+                    );
+                }
+                (None, None) => {}
+                (a, b) => panic!("grouped {a:?}, scalar {b:?}"),
+            }
+        }
+        assert!(out[7].is_none() && out[12].is_none());
+        assert!(found >= 400, "only {found} pinned");
+    }
+}

@@ -285,3 +285,90 @@ fn run<T: SinCos, S: Slots + ?Sized>(
     }
     acc
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::math::expr::{Expr, ExprSet};
+    use crate::math::rng::SplitMix64;
+
+    /// Every lane of [`ExprSet::eval_lanes`] is bit for bit [`ExprSet::eval_into`] at that
+    /// point, for expressions that use every kind of instruction (register and constant
+    /// operands, powers, functions of one and two arguments, shared subexpressions, and more
+    /// registers than fit the small buffers).
+    #[test]
+    fn lanes_are_the_scalar_evaluator_bit_for_bit() {
+        let sources = [
+            "0.5*sin(x + 1.3*t) + 0.2*sin(2*x + 0.9*t) + 0.3*cos(y + 1.1*t) + 0.12*cos(y + 2.3*t)",
+            "exp(-(x^2+y^2)/8)*cos(sqrt(x^2+y^2)) - x^3 + y^-2 + 2^x + x^y",
+            "atan2(y, x) + min(x, y) * max(x, t) + abs(x - y) + tanh(x) + ln(1 + x^2) / (3 - t)",
+            "sin(x)*cos(x) + tan(y/4) + asin(x/9) + acos(y/9) + atan(t) + sinh(x/3) + cosh(y/3) + log10(2 + y^2)",
+            "sin(x)+sin(2*x)+sin(3*x)+sin(4*x)+sin(5*x)+cos(y)+cos(2*y)+cos(3*y)+cos(4*y)+cos(5*y)+sin(x*y)*cos(x*y)",
+        ];
+        let mut rng = SplitMix64::new(41);
+        for src in sources {
+            let e = Expr::parse(src, &["x", "y", "t"]).unwrap();
+            let set = ExprSet::with_derivatives(&e, &[0, 1]);
+            for _ in 0..200 {
+                let mut values = [[0.0; LANES]; 3];
+                for v in values.iter_mut() {
+                    *v = std::array::from_fn(|_| rng.range(-8.0, 8.0));
+                }
+                let mut out = [[0.0; LANES]; 3];
+                set.eval_lanes(&values, &mut out);
+                for k in 0..LANES {
+                    let mut one = [0.0; 3];
+                    set.eval_into(&[values[0][k], values[1][k], values[2][k]], &mut one);
+                    for j in 0..3 {
+                        assert_eq!(
+                            out[j][k].to_bits(),
+                            one[j].to_bits(),
+                            "{src}: output {j} at lane {k}: {} vs {}",
+                            out[j][k],
+                            one[j]
+                        );
+                    }
+                }
+            }
+        }
+    }
+
+    /// The polynomial `sin` and `cos` are within one unit in the last place of libm's (both are
+    /// within about half a unit of the truth) over small, medium and large arguments, exact at
+    /// zero, and libm's beyond the reduction's range and for non-finite lanes.
+    #[test]
+    fn polynomial_sin_cos_match_libm_to_an_ulp() {
+        let ulp = |v: f64| f64::EPSILON * v.abs().max(f64::MIN_POSITIVE);
+        let mut rng = SplitMix64::new(7);
+        let mut worst = 0.0_f64;
+        for scale in [1e-6, 1.0, 10.0, 1e3, 8e5] {
+            for _ in 0..20_000 {
+                let x: Lanes = std::array::from_fn(|_| rng.range(-scale, scale));
+                let (s, c) = sin_cos_poly(x);
+                for k in 0..LANES {
+                    let (ls, lc) = x[k].sin_cos();
+                    worst = worst.max((s[k] - ls).abs() / ulp(ls));
+                    worst = worst.max((c[k] - lc).abs() / ulp(lc));
+                }
+            }
+        }
+        assert!(worst <= 1.0, "worst difference {worst} ulp");
+        // near multiples of pi/2, where the reduction cancels
+        for m in 1..2000 {
+            let x = m as f64 * std::f64::consts::FRAC_PI_2;
+            let (s, c) = sin_cos_poly([x, -x, x + 1e-9, x.next_up()]);
+            for (k, xk) in [x, -x, x + 1e-9, x.next_up()].into_iter().enumerate() {
+                let (ls, lc) = xk.sin_cos();
+                assert!((s[k] - ls).abs() <= ulp(ls), "sin {xk}: {} vs {ls}", s[k]);
+                assert!((c[k] - lc).abs() <= ulp(lc), "cos {xk}: {} vs {lc}", c[k]);
+            }
+        }
+        let (s, c) = sin_cos_poly([0.0, -0.0, f64::NAN, 1e300]);
+        assert_eq!((s[0].to_bits(), c[0]), (0.0_f64.to_bits(), 1.0));
+        assert_eq!((s[1].to_bits(), c[1]), ((-0.0_f64).to_bits(), 1.0));
+        assert!(s[2].is_nan() && c[2].is_nan());
+        assert_eq!((s[3], c[3]), 1e300_f64.sin_cos());
+        let (s, _) = sin_cos_poly([f64::INFINITY; LANES]);
+        assert!(s.iter().all(|v| v.is_nan()));
+    }
+}
