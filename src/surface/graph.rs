@@ -194,7 +194,7 @@ impl LocalSurface for Graph {
         (z.is_finite() && zx.is_finite() && zy.is_finite())
             .then(|| graph_point(uv, z, DVec2::new(zx, zy)))
     }
-    /// The height and gradient of the four points in one pass of the program, `sin` and `cos`
+    /// The height and gradient of a group of points in one pass of the program, `sin` and `cos`
     /// by polynomials ([`ExprSet::eval_lanes_fast`]).
     fn eval_patch_lanes(&self, _patch: u32, uv: &[DVec2; LANES]) -> [Option<PatchJet>; LANES] {
         let values = [uv.map(|p| p.x), uv.map(|p| p.y), [self.t; LANES]];

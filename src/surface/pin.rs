@@ -1,7 +1,7 @@
 //! Many pins at once: [`PosedSurface::pin_patch_to_line`] for a list of lines, run as groups of
 //! [`LANES`] Newton iterations in step, so the kind evaluates each group's points together
-//! ([`LocalSurface::eval_patch_lanes`]: one pass of a graph's expression for four points, with
-//! `sin` and `cos` by polynomials for all four). Each lane follows the scalar iteration's steps
+//! ([`LocalSurface::eval_patch_lanes`]: one pass of a graph's expression for the whole group,
+//! with `sin` and `cos` by polynomials for all its points). Each lane follows the scalar iteration's steps
 //! and stopping rule exactly; only the evaluation may differ from the scalar one, by about a unit
 //! in the last place where the kind uses the polynomial `sin` and `cos`.
 

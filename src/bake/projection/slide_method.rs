@@ -183,13 +183,15 @@ fn edge_at(info: &HashMap<EdgeKey, Vec<EdgeInfo>>, key: &EdgeKey, f: usize) -> E
     info[key].get(f).copied().unwrap_or(EdgeInfo::Smooth)
 }
 
-/// The lit pieces of one working triangle in frame `f` (see the module docs for the cases).
+/// Appends the lit pieces of one working triangle in frame `f` to `out` (see the module docs
+/// for the cases); returns whether a border crosses it.
 fn pieces_of(
     tri: [u32; 3],
     f: usize,
     verts: &[SlideVertex],
     info: &HashMap<EdgeKey, Vec<EdgeInfo>>,
-) -> (Vec<Piece>, bool) {
+    out: &mut Vec<Piece>,
+) -> bool {
     let vertex = |k: u32| {
         verts[k as usize].hits[f].map(|h| {
             (
@@ -212,12 +214,8 @@ fn pieces_of(
             EdgeInfo::Smooth => None,
         }
     };
-    let broken: Vec<bool> = edges(tri)
-        .iter()
-        .map(|e| matches!(edge_at(info, e, f), EdgeInfo::Break(_)))
-        .collect();
+    let broken = edges(tri).map(|e| matches!(edge_at(info, &e, f), EdgeInfo::Break(_)));
     let count = broken.iter().filter(|b| **b).count();
-    let mut out = Vec::new();
     match count {
         0 => {
             if let (Some(a), Some(b), Some(c)) = (vertex(tri[0]), vertex(tri[1]), vertex(tri[2])) {
@@ -265,7 +263,7 @@ fn pieces_of(
             }
         }
     }
-    (out, count > 0)
+    count > 0
 }
 
 /// The slide grid as a working mesh for the refinement loop, over all frames of a clip: one
@@ -317,9 +315,7 @@ impl Working for SlideWork<'_, '_> {
     }
 
     fn pieces(&self, t: [u32; 3], frame: usize, out: &mut Vec<Piece>) -> bool {
-        let (pieces, border) = pieces_of(t, frame, &self.verts, &self.info);
-        out.extend(pieces);
-        border
+        pieces_of(t, frame, &self.verts, &self.info, out)
     }
 
     fn length(&self, a: u32, b: u32) -> f64 {

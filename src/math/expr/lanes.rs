@@ -13,7 +13,7 @@ use super::eval::{INLINE, Op, Program, SMALL};
 use super::tree::{sign, step};
 
 /// Points per group.
-pub const LANES: usize = 4;
+pub const LANES: usize = 8;
 
 /// One value per point of a group.
 pub type Lanes = [f64; LANES];
@@ -53,7 +53,7 @@ impl SinCos for Poly {
 /// of `pi/2` times the first 33 bits of `pi/2` is exact below it.
 const POLY_LIMIT: f64 = 823_549.6;
 
-/// `sin` and `cos` of four values together (fdlibm's `__rem_pio2` medium case with both
+/// `sin` and `cos` of a group of values together (fdlibm's `__rem_pio2` medium case with both
 /// correction rounds, and musl's `__sin` / `__cos` kernels), libm for lanes beyond
 /// [`POLY_LIMIT`] or not finite.
 #[inline(always)]
@@ -158,6 +158,11 @@ impl Program {
         if self.stack <= SMALL && self.regs <= SMALL {
             let mut regs = [[0.0; LANES]; SMALL];
             let mut stack = [[0.0; LANES]; SMALL];
+            regs[..n].copy_from_slice(&values[..n]);
+            run::<T, _>(&self.code, &mut regs, &mut stack, out)
+        } else if self.stack <= 2 * SMALL && self.regs <= 2 * SMALL {
+            let mut regs = [[0.0; LANES]; 2 * SMALL];
+            let mut stack = [[0.0; LANES]; 2 * SMALL];
             regs[..n].copy_from_slice(&values[..n]);
             run::<T, _>(&self.code, &mut regs, &mut stack, out)
         } else if self.stack <= INLINE && self.regs <= INLINE {
@@ -333,6 +338,41 @@ mod tests {
         }
     }
 
+    /// The fast evaluator gives the same bits whichever build runs it (AVX2 or the baseline),
+    /// and each lane is within a few units in the last place of the scalar evaluator.
+    #[test]
+    fn fast_lanes_are_the_same_on_every_build_and_near_the_scalar() {
+        let e = Expr::parse(
+            "0.5*sin(x + 1.3*t) + 0.2*sin(2*x + 0.9*t) + 0.3*cos(y + 1.1*t) + 0.12*cos(y + 2.3*t)",
+            &["x", "y", "t"],
+        )
+        .unwrap();
+        let set = ExprSet::with_derivatives(&e, &[0, 1]);
+        let mut rng = SplitMix64::new(3);
+        for _ in 0..2000 {
+            let mut values = [[0.0; LANES]; 3];
+            for v in values.iter_mut() {
+                *v = std::array::from_fn(|_| rng.range(-10.0, 10.0));
+            }
+            let (mut fast, mut base, mut exact) =
+                ([[0.0; LANES]; 3], [[0.0; LANES]; 3], [[0.0; LANES]; 3]);
+            set.eval_lanes_fast(&values, &mut fast);
+            set.eval_lanes_fast_baseline(&values, &mut base);
+            set.eval_lanes(&values, &mut exact);
+            for j in 0..3 {
+                for k in 0..LANES {
+                    assert_eq!(fast[j][k].to_bits(), base[j][k].to_bits());
+                    assert!(
+                        (fast[j][k] - exact[j][k]).abs() <= 1e-15,
+                        "{} vs {}",
+                        fast[j][k],
+                        exact[j][k]
+                    );
+                }
+            }
+        }
+    }
+
     /// The polynomial `sin` and `cos` are within one unit in the last place of libm's (both are
     /// within about half a unit of the truth) over small, medium and large arguments, exact at
     /// zero, and libm's beyond the reduction's range and for non-finite lanes.
@@ -356,14 +396,22 @@ mod tests {
         // near multiples of pi/2, where the reduction cancels
         for m in 1..2000 {
             let x = m as f64 * std::f64::consts::FRAC_PI_2;
-            let (s, c) = sin_cos_poly([x, -x, x + 1e-9, x.next_up()]);
-            for (k, xk) in [x, -x, x + 1e-9, x.next_up()].into_iter().enumerate() {
+            let near: Lanes = std::array::from_fn(|k| match k % 4 {
+                0 => x,
+                1 => -x,
+                2 => x + 1e-9,
+                _ => x.next_up(),
+            });
+            let (s, c) = sin_cos_poly(near);
+            for (k, xk) in near.into_iter().enumerate() {
                 let (ls, lc) = xk.sin_cos();
                 assert!((s[k] - ls).abs() <= ulp(ls), "sin {xk}: {} vs {ls}", s[k]);
                 assert!((c[k] - lc).abs() <= ulp(lc), "cos {xk}: {} vs {lc}", c[k]);
             }
         }
-        let (s, c) = sin_cos_poly([0.0, -0.0, f64::NAN, 1e300]);
+        let mut special = [0.0; LANES];
+        special[..4].copy_from_slice(&[0.0, -0.0, f64::NAN, 1e300]);
+        let (s, c) = sin_cos_poly(special);
         assert_eq!((s[0].to_bits(), c[0]), (0.0_f64.to_bits(), 1.0));
         assert_eq!((s[1].to_bits(), c[1]), ((-0.0_f64).to_bits(), 1.0));
         assert!(s[2].is_nan() && c[2].is_nan());

@@ -309,8 +309,30 @@ impl ExprSet {
     /// polynomials (the `lanes` module: within about one unit in the last place of the
     /// platform's, not bit for bit): for bulk evaluations whose results only need that accuracy
     /// (the error probe's pins).
+    ///
+    /// On x86-64 CPUs with AVX2 it runs compiled for AVX2 (no fused multiply-add): bit for bit
+    /// the SSE2 build's results.
     #[inline]
     pub fn eval_lanes_fast(&self, values: &[Lanes], out: &mut [Lanes]) {
+        #[cfg(target_arch = "x86_64")]
+        if std::arch::is_x86_feature_detected!("avx2") {
+            // SAFETY: the CPU supports AVX2 (checked at run time).
+            unsafe { self.eval_lanes_fast_avx2(values, out) };
+            return;
+        }
+        self.exec_lanes::<lanes::Poly>(values, out);
+    }
+
+    /// [`ExprSet::eval_lanes_fast`] compiled for AVX2.
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    fn eval_lanes_fast_avx2(&self, values: &[Lanes], out: &mut [Lanes]) {
+        self.exec_lanes::<lanes::Poly>(values, out);
+    }
+
+    /// [`ExprSet::eval_lanes_fast`] as the baseline (SSE2) build computes it, whatever the CPU.
+    #[cfg(test)]
+    fn eval_lanes_fast_baseline(&self, values: &[Lanes], out: &mut [Lanes]) {
         self.exec_lanes::<lanes::Poly>(values, out);
     }
 
