@@ -8,7 +8,7 @@
 use glam::{DVec2, DVec3};
 
 use super::{PIN_ACCEPT_FACTOR, PIN_MAX_STEPS, PosedSurface};
-use crate::geom::solve3;
+use crate::geom::SINGULAR_RELATIVE;
 use crate::math::expr::LANES;
 
 /// A patch point with its partial derivatives and no normal: what Newton needs
@@ -126,7 +126,7 @@ impl PosedSurface {
                         out[k] = Some(t.point(p.point));
                     }
                     lane.active = false;
-                } else if let Some(d) = solve3(
+                } else if let Some(d) = newton_step(
                     p.du,
                     p.dv,
                     -lane.dir,
@@ -144,6 +144,22 @@ impl PosedSurface {
             }
         }
     }
+}
+
+/// [`crate::geom::solve3`] by Cramer's rule, its determinant and singularity test shared
+/// (the same answers up to rounding, with one square root and one division instead of four
+/// and ten).
+#[inline(always)]
+fn newton_step(c0: DVec3, c1: DVec3, c2: DVec3, rhs: DVec3) -> Option<DVec3> {
+    let c12 = c1.cross(c2);
+    let det = c0.dot(c12);
+    let scale = (c0.length_squared() * c1.length_squared() * c2.length_squared()).sqrt();
+    if !(det.abs() > SINGULAR_RELATIVE * scale) {
+        return None;
+    }
+    let inv = 1.0 / det;
+    let x = DVec3::new(rhs.dot(c12), c0.dot(rhs.cross(c2)), c0.dot(c1.cross(rhs))) * inv;
+    x.is_finite().then_some(x)
 }
 
 #[cfg(test)]

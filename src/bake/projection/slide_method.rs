@@ -190,6 +190,7 @@ fn pieces_of(
     f: usize,
     verts: &[SlideVertex],
     info: &HashMap<EdgeKey, Vec<EdgeInfo>>,
+    near_break: &[bool],
     out: &mut Vec<Piece>,
 ) -> bool {
     let vertex = |k: u32| {
@@ -214,7 +215,15 @@ fn pieces_of(
             EdgeInfo::Smooth => None,
         }
     };
-    let broken = edges(tri).map(|e| matches!(edge_at(info, &e, f), EdgeInfo::Break(_)));
+    // (no corner on an edge that breaks in any frame: no edge of this triangle breaks)
+    let broken = if tri
+        .iter()
+        .any(|&k| near_break.get(k as usize) == Some(&true))
+    {
+        edges(tri).map(|e| matches!(edge_at(info, &e, f), EdgeInfo::Break(_)))
+    } else {
+        [false; 3]
+    };
     let count = broken.iter().filter(|b| **b).count();
     match count {
         0 => {
@@ -274,6 +283,9 @@ struct SlideWork<'a, 'b> {
     verts: Vec<SlideVertex>,
     /// Per edge, what lies along it in each frame.
     info: HashMap<EdgeKey, Vec<EdgeInfo>>,
+    /// Per vertex, whether it ends an edge that breaks in some frame (so the others' triangles
+    /// need no look-up in `info`).
+    near_break: Vec<bool>,
 }
 
 impl Working for SlideWork<'_, '_> {
@@ -310,12 +322,21 @@ impl Working for SlideWork<'_, '_> {
             if i.iter().any(|i| matches!(i, EdgeInfo::Break(_))) {
                 stats.border_edges += 1;
             }
+            if !i.is_empty() {
+                for k in [e.0, e.1] {
+                    if self.near_break.len() <= k as usize {
+                        self.near_break
+                            .resize(self.verts.len().max(k as usize + 1), false);
+                    }
+                    self.near_break[k as usize] = true;
+                }
+            }
             self.info.insert(e, i);
         }
     }
 
     fn pieces(&self, t: [u32; 3], frame: usize, out: &mut Vec<Piece>) -> bool {
-        pieces_of(t, frame, &self.verts, &self.info, out)
+        pieces_of(t, frame, &self.verts, &self.info, &self.near_break, out)
     }
 
     fn length(&self, a: u32, b: u32) -> f64 {
@@ -374,6 +395,7 @@ pub fn bake_clip(inputs: &[ProjectionInput]) -> Vec<BakedMesh> {
         frames,
         verts: Vec::new(),
         info: HashMap::default(),
+        near_break: Vec::new(),
     };
     work.verts = grid
         .par_iter()
