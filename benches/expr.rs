@@ -3,6 +3,11 @@
 //!
 //! Run: `cargo bench --bench expr -- --warm-up-time 1 --measurement-time 2`
 //!
+//! `<case>/set_f_dx_dy_x8`, `<case>/lanes_f_dx_dy`, `<case>/lanes_fast_f_dx_dy`: height and
+//! gradient at a group of [`LANES`] points, by the scalar program point by point, by the group
+//! evaluator (`ExprSet::eval_lanes`, the same bits), and by the group evaluator with polynomial
+//! `sin` and `cos` (`ExprSet::eval_lanes_fast`, what the error probe's pins use).
+//!
 //! Against exmex 0.21 (the README's Expressions table), the same sources parsed by
 //! `exmex::parse` and differentiated by its `partial`: `<case>/exmex_f` evaluates the height,
 //! `<case>/exmex_f_dx_dy` the height and both partials (three evaluations; exmex has no joint
@@ -12,7 +17,7 @@
 use std::hint::black_box;
 
 use criterion::{Criterion, criterion_group, criterion_main};
-use slidecast::math::expr::{Expr, ExprSet};
+use slidecast::math::expr::{Expr, ExprSet, LANES, Lanes};
 
 /// Variables in the order graph heights use them.
 const VARS: [&str; 3] = ["x", "y", "t"];
@@ -88,6 +93,39 @@ fn bench(c: &mut Criterion) {
                 k = (k + 1) & 3;
                 let mut out = [0.0; 3];
                 set.eval_into(black_box(&POINTS[k]), &mut out);
+                out
+            })
+        });
+        // a group of LANES points (the error probe's seven samples and one spare), per group:
+        // the scalar program at each point, the group evaluator bit for bit, and with its
+        // polynomial sin and cos
+        let lanes: [Lanes; 3] =
+            std::array::from_fn(|v| std::array::from_fn(|k| POINTS[k % 4][v] + 0.1 * k as f64));
+        group.bench_function(format!("{name}/set_f_dx_dy_x{LANES}"), |b| {
+            b.iter(|| {
+                let p = black_box(&lanes);
+                let mut out = [[0.0; LANES]; 3];
+                for k in 0..LANES {
+                    let mut one = [0.0; 3];
+                    set.eval_into(&[p[0][k], p[1][k], p[2][k]], &mut one);
+                    for j in 0..3 {
+                        out[j][k] = one[j];
+                    }
+                }
+                out
+            })
+        });
+        group.bench_function(format!("{name}/lanes_f_dx_dy"), |b| {
+            b.iter(|| {
+                let mut out = [[0.0; LANES]; 3];
+                set.eval_lanes(black_box(&lanes), &mut out);
+                out
+            })
+        });
+        group.bench_function(format!("{name}/lanes_fast_f_dx_dy"), |b| {
+            b.iter(|| {
+                let mut out = [[0.0; LANES]; 3];
+                set.eval_lanes_fast(black_box(&lanes), &mut out);
                 out
             })
         });
