@@ -183,13 +183,16 @@ fn edge_at(info: &HashMap<EdgeKey, Vec<EdgeInfo>>, key: &EdgeKey, f: usize) -> E
     info[key].get(f).copied().unwrap_or(EdgeInfo::Smooth)
 }
 
-/// The lit pieces of one working triangle in frame `f` (see the module docs for the cases).
+/// Appends the lit pieces of one working triangle in frame `f` to `out` (see the module docs
+/// for the cases); returns whether a border crosses it.
 fn pieces_of(
     tri: [u32; 3],
     f: usize,
     verts: &[SlideVertex],
     info: &HashMap<EdgeKey, Vec<EdgeInfo>>,
-) -> (Vec<Piece>, bool) {
+    near_break: &[bool],
+    out: &mut Vec<Piece>,
+) -> bool {
     let vertex = |k: u32| {
         verts[k as usize].hits[f].map(|h| {
             (
@@ -212,12 +215,16 @@ fn pieces_of(
             EdgeInfo::Smooth => None,
         }
     };
-    let broken: Vec<bool> = edges(tri)
+    // (no corner on an edge that breaks in any frame: no edge of this triangle breaks)
+    let broken = if tri
         .iter()
-        .map(|e| matches!(edge_at(info, e, f), EdgeInfo::Break(_)))
-        .collect();
+        .any(|&k| near_break.get(k as usize) == Some(&true))
+    {
+        edges(tri).map(|e| matches!(edge_at(info, &e, f), EdgeInfo::Break(_)))
+    } else {
+        [false; 3]
+    };
     let count = broken.iter().filter(|b| **b).count();
-    let mut out = Vec::new();
     match count {
         0 => {
             if let (Some(a), Some(b), Some(c)) = (vertex(tri[0]), vertex(tri[1]), vertex(tri[2])) {
@@ -265,7 +272,7 @@ fn pieces_of(
             }
         }
     }
-    (out, count > 0)
+    count > 0
 }
 
 /// The slide grid as a working mesh for the refinement loop, over all frames of a clip: one
@@ -276,6 +283,9 @@ struct SlideWork<'a, 'b> {
     verts: Vec<SlideVertex>,
     /// Per edge, what lies along it in each frame.
     info: HashMap<EdgeKey, Vec<EdgeInfo>>,
+    /// Per vertex, whether it ends an edge that breaks in some frame (so the others' triangles
+    /// need no look-up in `info`).
+    near_break: Vec<bool>,
 }
 
 impl Working for SlideWork<'_, '_> {
@@ -312,14 +322,21 @@ impl Working for SlideWork<'_, '_> {
             if i.iter().any(|i| matches!(i, EdgeInfo::Break(_))) {
                 stats.border_edges += 1;
             }
+            if !i.is_empty() {
+                for k in [e.0, e.1] {
+                    if self.near_break.len() <= k as usize {
+                        self.near_break
+                            .resize(self.verts.len().max(k as usize + 1), false);
+                    }
+                    self.near_break[k as usize] = true;
+                }
+            }
             self.info.insert(e, i);
         }
     }
 
     fn pieces(&self, t: [u32; 3], frame: usize, out: &mut Vec<Piece>) -> bool {
-        let (pieces, border) = pieces_of(t, frame, &self.verts, &self.info);
-        out.extend(pieces);
-        border
+        pieces_of(t, frame, &self.verts, &self.info, &self.near_break, out)
     }
 
     fn length(&self, a: u32, b: u32) -> f64 {
@@ -378,6 +395,7 @@ pub fn bake_clip(inputs: &[ProjectionInput]) -> Vec<BakedMesh> {
         frames,
         verts: Vec::new(),
         info: HashMap::default(),
+        near_break: Vec::new(),
     };
     work.verts = grid
         .par_iter()
