@@ -11,6 +11,7 @@
 //! meshes, the output path) against internal failures (writing the file).
 
 mod texture;
+mod written;
 
 use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};
@@ -21,7 +22,7 @@ use crate::bake::illusion::{IllusionInput, bake_illusion_clip};
 use crate::bake::projection::{ProjectionInput, bake_projection, bake_projection_clip};
 use crate::bake::reflection::{ReflectionInput, bake_reflection_clip};
 use crate::bake::{BakeStats, BakedMesh};
-use crate::export::encode::encode_item;
+use crate::export::encode::{encode_item, encode_item_ranges};
 use crate::export::{
     Compression, ExportCamera, ExportError, ExportImage, ExportLight, ExportMaterial, ExportMesh,
     ExportScene, NodeTrack, QuantizedMesh, write_scene,
@@ -213,7 +214,7 @@ pub fn bake_scene_watched(
         }
         Compress::None => scene,
     };
-    let (mut export, items) = build_export(baked, &poses, &file, options, progress, &mut timings);
+    let (mut export, items) = build_export(baked, &poses, &file, options, progress, &mut timings)?;
     export.compression = match scene.output.compress {
         Compress::None => Compression::None,
         Compress::Quantize => Compression::Quantize {
@@ -408,29 +409,61 @@ struct ItemSink<'a> {
     export: &'a mut ExportScene,
     items: &'a mut Vec<ItemReport>,
     times: &'a [f64],
-    tolerance: f64,
+    scene: &'a Scene,
     progress: &'a dyn Progress,
 }
 
 impl ItemSink<'_> {
-    /// Writes the frames `baked` of `item` and reports it.
-    fn add(&mut self, item: &Item, baked: &[BakedMesh]) {
+    /// Writes the frames `baked` of `item` (baked from `inputs`) and reports it, with its error
+    /// measured as written ([`written`]). When writing takes it past the tolerance and `retry`
+    /// is set, writes nothing and returns the tolerance to bake it again at (the scene's, less
+    /// twice what writing added); without `retry`, or when writing alone adds more than half the
+    /// tolerance, that is bad input (`f32` cannot hold the scene so far out).
+    fn add(
+        &mut self,
+        item: &Item,
+        inputs: &ClipInputs<'_>,
+        baked: &[BakedMesh],
+        retry: bool,
+    ) -> Result<Option<f64>, BakeError> {
         let (kind, node) = (item.kind().name(), item.node_name());
-        let stats = clip_stats(baked);
+        let mut stats = clip_stats(baked);
         let frames: Vec<ExportMesh> = baked
             .iter()
             .map(|m| baked_mesh(kind, node, m, item.slide(), &stats))
             .collect();
-        let encoding = encode_item(self.export, node, frames, self.times);
+        let mut encoded = ExportScene::default();
+        let (encoding, ranges) = encode_item_ranges(&mut encoded, node, frames, self.times);
+        let tolerance = self.scene.output.tolerance;
+        let w = written::measure(inputs, baked, &encoded.meshes, &ranges)?;
+        let over = stats.error_max + w.added > tolerance && w.added > 0.0;
+        if over && retry && w.added < 0.5 * tolerance {
+            return Ok(Some(tolerance - 2.0 * w.added));
+        }
+        if let Some(e) = written::refusal(self.scene, node, &w, stats.error_max, tolerance) {
+            return Err(e.into());
+        }
+        let unrounded = (stats.error_max, stats.error_p99);
+        stats.error_max += w.added;
+        stats.error_p99 += w.added;
+        for mut m in encoded.meshes {
+            let mut extras = item_extras(kind, &stats);
+            extras["slidecast"]["error_texels_unrounded"] =
+                serde_json::json!({"max": unrounded.0, "p99": unrounded.1});
+            m.extras = Some(extras);
+            self.export.meshes.push(m);
+        }
+        self.export.morph_tracks.extend(encoded.morph_tracks);
         self.progress.item_done();
         self.items.push(ItemReport {
             node: node.to_owned(),
             stats,
-            tolerance: self.tolerance,
+            tolerance,
             encoding,
             frames: baked.len(),
             texture: None,
         });
+        Ok(None)
     }
 }
 
@@ -535,7 +568,7 @@ fn build_export(
     options: &BakeOptions,
     progress: &dyn Progress,
     timings: &mut Timings,
-) -> (ExportScene, Vec<ItemReport>) {
+) -> Result<(ExportScene, Vec<ItemReport>), BakeError> {
     let encode_started = Instant::now();
     let mut compute = Duration::ZERO;
     let times: Vec<f64> = poses.iter().map(|p| p.t).collect();
@@ -562,7 +595,7 @@ fn build_export(
         export: &mut export,
         items: &mut reports,
         times: &times,
-        tolerance: scene.output.tolerance,
+        scene,
         progress,
     };
     for item in &items {
@@ -580,12 +613,21 @@ fn build_export(
         };
         progress.item(item.node_name(), which.len());
         let baked = timed(&mut compute, || inputs.bake());
-        sink.add(item, &baked);
+        if let Some(tolerance) = sink.add(item, &inputs, &baked, true)? {
+            // writing f32 took it past the tolerance: once more, leaving room for that
+            let mut tighter = scene.clone();
+            tighter.output.tolerance = tolerance;
+            let Some(inputs) = ClipInputs::new(&tighter, item, which, options, progress) else {
+                continue;
+            };
+            let baked = timed(&mut compute, || inputs.bake());
+            sink.add(item, &inputs, &baked, false)?;
+        }
     }
     export.generator_extras = Some(asset_extras(scene, poses));
     timings.compute += compute;
     timings.encode += encode_started.elapsed().saturating_sub(compute);
-    (export, reports)
+    Ok((export, reports))
 }
 
 /// The asset's extras: `{"slidecast": {"scene", "fps", "frames", "aspect"}}`, what a viewer needs
@@ -773,17 +815,27 @@ pub fn build_export_for(scene: &Scene, options: &BakeOptions) -> Result<ExportSc
         options,
         &Silent,
         &mut Timings::default(),
-    )
+    )?
     .0)
 }
 
 /// Every frame's pose, after checking that every expression is finite at every frame (that no
 /// two items share a node is checked when the scene is loaded, [`Scene::check_unique_nodes`]).
+/// The eye is put where the camera node's `f32` translation puts it
+/// ([`crate::export::written_point`]), so that the bakes that depend on it (an illusion, a
+/// reflection) are made for the viewer the file describes: far from the origin that moves it
+/// by metres (4 m at 1e8 m), at the origin by about 1e-7 of its distance.
 fn checked_poses(scene: &Scene) -> Result<Vec<Pose>, BakeError> {
     scene.check_still_textures()?;
     scene.check_frames()?;
     Ok((0..scene.output.frames)
         .into_par_iter()
-        .map(|f| scene.pose(f))
-        .collect::<Result<_, _>>()?)
+        .map(|f| {
+            let mut pose = scene.pose(f)?;
+            if let Some(p) = crate::export::written_point(pose.eye.position) {
+                pose.eye.position = p;
+            }
+            Ok(pose)
+        })
+        .collect::<Result<_, SceneError>>()?)
 }

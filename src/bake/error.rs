@@ -38,6 +38,10 @@ pub const GRAZING_COSINE: f64 = 0.25;
 /// UV moves by at most this over the grazing cosine, 0.004 texels: far below any tolerance.
 pub const PROBE_PIN_TEXELS: f64 = 1e-3;
 
+/// How far two measures of one sample by [`ErrorProbe`] may differ by the probe's own accuracy
+/// alone, texels: the pinning's [`PROBE_PIN_TEXELS`] over the [`GRAZING_COSINE`] (0.004).
+pub const PROBE_ACCURACY_TEXELS: f64 = PROBE_PIN_TEXELS / GRAZING_COSINE;
+
 /// A baked vertex: a point of the surface and the UV the bake gives it.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct UvVertex {
@@ -74,6 +78,17 @@ pub struct TriangleError {
 impl<F: Fn(DVec3) -> Option<DVec2>> ErrorProbe<'_, F> {
     /// The errors at the [`SAMPLES`] of a triangle, written into `out` (texels), and the summary.
     pub fn triangle(&self, v: [&UvVertex; 3], out: &mut [f64; 7]) -> TriangleError {
+        self.triangle_with(v, out, |q| (self.exact_uv)(q.point))
+    }
+
+    /// [`ErrorProbe::triangle`] with the exact UV taken from the whole true point (its normal
+    /// too, as a mirror's reflection needs) by `exact` instead of `exact_uv`.
+    pub fn triangle_with(
+        &self,
+        v: [&UvVertex; 3],
+        out: &mut [f64; 7],
+        exact: impl Fn(&SurfacePoint) -> Option<DVec2>,
+    ) -> TriangleError {
         let mut result = TriangleError::default();
         let all_flat = v.iter().all(|p| p.at.param == SurfaceParam::Flat);
         // World length of one texel across this triangle, to set the pinning's accuracy (only
@@ -94,11 +109,18 @@ impl<F: Fn(DVec3) -> Option<DVec2>> ErrorProbe<'_, F> {
             let flat = v[0].at.point * w[0] + v[1].at.point * w[1] + v[2].at.point * w[2];
             if all_flat {
                 let truth = if self.flat_pieces_exact {
-                    Some(flat)
+                    let normal =
+                        (v[0].at.normal * w[0] + v[1].at.normal * w[1] + v[2].at.normal * w[2])
+                            .normalize_or(v[0].at.normal);
+                    Some(SurfacePoint {
+                        point: flat,
+                        normal,
+                        param: SurfaceParam::Flat,
+                    })
                 } else {
                     self.mesh_point_near(flat, &v)
                 };
-                let e = match truth.and_then(|p| (self.exact_uv)(p)) {
+                let e = match truth.and_then(|p| exact(&p)) {
                     Some(uv) => ((uv - shown) * self.texels).length(),
                     None => {
                         result.fallbacks += 1;
@@ -129,21 +151,23 @@ impl<F: Fn(DVec3) -> Option<DVec2>> ErrorProbe<'_, F> {
                     };
                     self.surface
                         .pin_patch_to_line(origin, dir, param, flat, tolerance)
-                        .map(|(_, q)| q.point)
+                        .map(|(_, q)| q)
                         .or_else(|| {
                             result.fallbacks += 1;
-                            self.surface
-                                .eval(
-                                    SurfaceParam::Patch {
-                                        patch: param.0,
-                                        uv: param.1,
-                                    },
-                                    flat,
-                                    normal,
-                                )
-                                .map(|q| q.point)
+                            self.surface.eval(
+                                SurfaceParam::Patch {
+                                    patch: param.0,
+                                    uv: param.1,
+                                },
+                                flat,
+                                normal,
+                            )
                         })
-                        .unwrap_or(flat)
+                        .unwrap_or(SurfacePoint {
+                            point: flat,
+                            normal,
+                            param: SurfaceParam::Flat,
+                        })
                 }
                 None => {
                     let guess = self.surface.blend(&weighted);
@@ -154,15 +178,15 @@ impl<F: Fn(DVec3) -> Option<DVec2>> ErrorProbe<'_, F> {
                         (self.eye, view)
                     };
                     match self.surface.pin_to_line(origin, dir, &guess) {
-                        Some((_, q)) => q.point,
+                        Some((_, q)) => q,
                         None => {
                             result.fallbacks += 1;
-                            guess.point
+                            guess
                         }
                     }
                 }
             };
-            let e = match (self.exact_uv)(truth) {
+            let e = match exact(&truth) {
                 Some(uv) => ((uv - shown) * self.texels).length(),
                 None => {
                     result.fallbacks += 1;
@@ -177,7 +201,7 @@ impl<F: Fn(DVec3) -> Option<DVec2>> ErrorProbe<'_, F> {
 
     /// The mesh point on the eye's ray through `flat` nearest to it (a flat triangle whose
     /// corners lie on different faces cuts across the mesh), searched within the triangle's size.
-    fn mesh_point_near(&self, flat: DVec3, v: &[&UvVertex; 3]) -> Option<DVec3> {
+    fn mesh_point_near(&self, flat: DVec3, v: &[&UvVertex; 3]) -> Option<SurfacePoint> {
         let size = (v[0].at.point - v[1].at.point)
             .length()
             .max((v[1].at.point - v[2].at.point).length())
@@ -193,16 +217,58 @@ impl<F: Fn(DVec3) -> Option<DVec2>> ErrorProbe<'_, F> {
             IntersectMethod::Exact,
         );
         match (ahead, behind) {
-            (Some(a), Some(b)) => Some(if (a.t - 1.0) < b.t * 1.0 {
-                a.at.point
-            } else {
-                b.at.point
-            }),
-            (Some(a), None) => Some(a.at.point),
-            (None, Some(b)) => Some(b.at.point),
+            (Some(a), Some(b)) => Some(if (a.t - 1.0) < b.t * 1.0 { a.at } else { b.at }),
+            (Some(a), None) => Some(a.at),
+            (None, Some(b)) => Some(b.at),
             (None, None) => None,
         }
     }
+}
+
+/// The texture error at the [`SAMPLES`] of a triangle that does not lie on the surface (an
+/// illusion cloud's), seen from `eye`: the shown UV against the exact UV (`exact_uv`) of the
+/// first point of `surface` on the eye's ray through the sample, `|(du W, dv H)|` for
+/// `texels = (W, H)`. Written into `out`; a ray that meets no surface, or a point with no exact
+/// UV, counts as a fallback with error 0 (as in the illusion bake's own measure); a sample
+/// whose ray meets the surface at a cosine below [`GRAZING_COSINE`] (a silhouette, where the
+/// point is ill-conditioned) is left out with error 0.
+pub fn cloud_triangle(
+    surface: &PosedSurface,
+    method: IntersectMethod,
+    eye: DVec3,
+    exact_uv: impl Fn(DVec3) -> Option<DVec2>,
+    texels: DVec2,
+    corners: [(DVec3, DVec2); 3],
+    out: &mut [f64; 7],
+) -> TriangleError {
+    let mut result = TriangleError::default();
+    for (k, w) in SAMPLES.iter().enumerate() {
+        let p = corners[0].0 * w[0] + corners[1].0 * w[1] + corners[2].0 * w[2];
+        let shown = corners[0].1 * w[0] + corners[1].1 * w[1] + corners[2].1 * w[2];
+        let dir = p - eye;
+        let hit = surface.cast_ray(&Ray::new(eye, dir), (0.0, f64::INFINITY), method);
+        // on a silhouette the first point along the ray is ill-conditioned: left out
+        let seen = hit.filter(|h| {
+            dir.normalize_or_zero().dot(h.at.normal).abs() >= GRAZING_COSINE || {
+                out[k] = 0.0;
+                false
+            }
+        });
+        if hit.is_some() && seen.is_none() {
+            continue;
+        }
+        let e = match seen.and_then(|h| exact_uv(h.at.point)) {
+            Some(uv) => ((uv - shown) * texels).length(),
+            None => {
+                result.fallbacks += 1;
+                0.0
+            }
+        };
+        let e = if e.is_finite() { e } else { 0.0 };
+        out[k] = e;
+        result.max = result.max.max(e);
+    }
+    result
 }
 
 /// [`summarize`] of samples kept as f32: the same two values as summarizing them widened to f64

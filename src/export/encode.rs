@@ -11,6 +11,8 @@
 //!
 //! Blender and three.js ignore TEXCOORD morph targets and KHR_node_visibility, so neither is used.
 
+use std::ops::Range;
+
 use super::{ExportMesh, ExportScene, MorphTrack};
 
 /// How one baked item is written (design.md, "Animation encodings").
@@ -47,6 +49,17 @@ pub fn encode_item(
     frames: Vec<ExportMesh>,
     times: &[f64],
 ) -> Encoding {
+    encode_item_ranges(export, name, frames, times).0
+}
+
+/// [`encode_item`], also saying which frames each mesh it pushed shows (in the order pushed):
+/// all of them for a still, a chunk's for morph targets, a run's for a flipbook node.
+pub fn encode_item_ranges(
+    export: &mut ExportScene,
+    name: &str,
+    frames: Vec<ExportMesh>,
+    times: &[f64],
+) -> (Encoding, Vec<Range<usize>>) {
     let n = frames.len();
     let same_topology = |a: &ExportMesh, b: &ExportMesh| {
         a.triangles == b.triangles && a.uvs == b.uvs && a.positions.len() == b.positions.len()
@@ -59,7 +72,7 @@ pub fn encode_item(
         let mut mesh = frames.into_iter().next().expect("one frame at least");
         mesh.name = name.to_string();
         export.meshes.push(mesh);
-        return Encoding::Still;
+        return (Encoding::Still, vec![0..n]);
     }
     let end = times.last().copied().unwrap_or(0.0);
     let visibility = |a: usize, b: usize| -> Vec<(f64, bool)> {
@@ -77,6 +90,7 @@ pub fn encode_item(
     };
     if frames.iter().all(|f| same_topology(f, &frames[0])) {
         let chunks = n.div_ceil(MAX_MORPH_TARGETS);
+        let mut ranges = Vec::with_capacity(chunks);
         let mut frames = frames;
         for c in 0..chunks {
             let (a, b) = (c * MAX_MORPH_TARGETS, ((c + 1) * MAX_MORPH_TARGETS).min(n));
@@ -99,10 +113,12 @@ pub fn encode_item(
                 times: times[a..b].to_vec(),
             });
             export.meshes.push(mesh);
+            ranges.push(a..b);
         }
-        return Encoding::Morph;
+        return (Encoding::Morph, ranges);
     }
     let mut a = 0;
+    let mut ranges = Vec::new();
     let mut frames = frames.into_iter().enumerate().peekable();
     while let Some((i, mut mesh)) = frames.next() {
         let mut b = i + 1;
@@ -118,9 +134,10 @@ pub fn encode_item(
         mesh.name = format!("{name}/{i}");
         mesh.visibility = Some(visibility(i, b));
         export.meshes.push(mesh);
+        ranges.push(i..b);
         a = b;
     }
-    Encoding::Flipbook
+    (Encoding::Flipbook, ranges)
 }
 
 #[cfg(test)]

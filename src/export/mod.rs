@@ -26,7 +26,7 @@ use std::path::PathBuf;
 
 use glam::{DVec2, DVec3};
 
-pub use gltf::{Format, write_scene, write_scene_with};
+pub use gltf::{Format, write_scene, write_scene_with, written_frames, written_point};
 
 /// An encoded picture (a slide's image) to embed or write beside the glTF.
 #[derive(Clone, Debug)]

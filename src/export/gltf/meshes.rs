@@ -2,6 +2,14 @@
 //! what is written (glTF's Y-up frame, `f32`, degenerate triangles dropped, morph frames as
 //! deltas from the base positions); [`add_meshes`] writes each prepared mesh as one mesh of one
 //! primitive and one node, and collects the visibility keys the animation will need.
+//!
+//! **Placement.** Every mesh node is written relative to its own centre ([`place`]): the node's
+//! translation `c` is the `f32` nearest to the centre of the box around the vertices of all its
+//! frames, and POSITION holds the `f32` offsets `p - c` (computed in `f64` from that `f32`
+//! translation, so a viewer's `c + offset` is `p` to the offset's own rounding, whatever
+//! rounding `c` took); morph deltas are `f32((frame - c) - offset)`. A mesh far from the origin
+//! (1e8 m) thus keeps the precision of its size, not of its distance. [`written_frames`] gives
+//! back what a viewer composes from those numbers, for the error as written.
 
 use std::collections::BTreeMap;
 
@@ -20,6 +28,9 @@ use super::{NodeKind, NodeMap, to_gltf};
 /// A mesh that passed the checks, converted to what is written.
 pub(super) struct Prepared<'a> {
     pub(super) src: &'a ExportMesh,
+    /// The node's translation `c` (glTF frame, see the module doc).
+    pub(super) translation: [f32; 3],
+    /// The offsets from `c`.
     pub(super) positions: Vec<[f32; 3]>,
     pub(super) normals: Vec<[f32; 3]>,
     pub(super) uvs: Option<Vec<[f32; 2]>>,
@@ -50,12 +61,11 @@ pub(super) fn prepare<'a>(
     let triangles = kept_triangles(m, stats)?;
     // Numbers are checked even for a mesh that is then skipped: bad input is bad input.
     let name = m.name.as_str();
-    let base: Vec<DVec3> = m.positions.iter().map(|&p| to_gltf(p)).collect();
-    let positions = base
-        .iter()
-        .enumerate()
-        .map(|(i, &p)| vec3_f32(p).ok_or_else(|| non_finite(name, "positions", i)))
-        .collect::<Result<Vec<_>, _>>()?;
+    let Placement {
+        translation,
+        positions,
+        morph_deltas,
+    } = place(m)?;
     let normals = m
         .normals
         .iter()
@@ -70,13 +80,13 @@ pub(super) fn prepare<'a>(
         .collect::<Result<Vec<_>, _>>()?;
     let uvs = m.uvs.as_ref().map(|uv| uvs_f32(name, uv)).transpose()?;
     let colors = m.colors.as_ref().map(|c| colors_f32(name, c)).transpose()?;
-    let morph_deltas = morph_deltas(m, &base)?;
     if triangles.is_empty() {
         stats.skipped_meshes.push(m.name.clone());
         return Ok(None);
     }
     Ok(Some(Prepared {
         src: m,
+        translation,
         positions,
         normals,
         uvs,
@@ -195,22 +205,98 @@ fn colors_f32(name: &str, c: &[f64]) -> Result<Vec<[f32; 3]>, ExportError> {
         .collect()
 }
 
-/// Each morph frame as deltas from the base positions `base` (glTF frame).
-fn morph_deltas(m: &ExportMesh, base: &[DVec3]) -> Result<Vec<Vec<[f32; 3]>>, ExportError> {
+/// A mesh's vertices as written (see the module doc): the node translation, the offsets from
+/// it, and the morph deltas, all glTF frame.
+pub(super) struct Placement {
+    pub(super) translation: [f32; 3],
+    pub(super) positions: Vec<[f32; 3]>,
+    pub(super) morph_deltas: Vec<Vec<[f32; 3]>>,
+}
+
+/// `v` widened to `f64`.
+pub(super) fn v3(v: [f32; 3]) -> DVec3 {
+    DVec3::new(f64::from(v[0]), f64::from(v[1]), f64::from(v[2]))
+}
+
+/// The translation and offsets of mesh `m` (see the module doc); an error names the first value
+/// that is not finite or does not fit an `f32`.
+pub(super) fn place(m: &ExportMesh) -> Result<Placement, ExportError> {
+    let name = m.name.as_str();
+    let (mut lo, mut hi) = (DVec3::splat(f64::INFINITY), DVec3::splat(f64::NEG_INFINITY));
+    let frames = std::iter::once(&m.positions).chain(&m.morph_frames);
+    for (k, frame) in frames.enumerate() {
+        for (i, &p) in frame.iter().enumerate() {
+            let g = to_gltf(p);
+            if vec3_f32(g).is_none() {
+                let what = match k {
+                    0 => "positions".to_owned(),
+                    k => format!("morph frame {}", k - 1),
+                };
+                return Err(non_finite(name, &what, i));
+            }
+            lo = lo.min(g);
+            hi = hi.max(g);
+        }
+    }
+    let centre = if lo.x <= hi.x {
+        lo * 0.5 + hi * 0.5
+    } else {
+        DVec3::ZERO
+    };
+    let translation = vec3_f32(centre).ok_or_else(|| non_finite(name, "positions", 0))?;
+    let c = v3(translation);
+    let positions = m
+        .positions
+        .iter()
+        .enumerate()
+        .map(|(i, &p)| vec3_f32(to_gltf(p) - c).ok_or_else(|| non_finite(name, "positions", i)))
+        .collect::<Result<Vec<_>, _>>()?;
     let mut morph_deltas = Vec::with_capacity(m.morph_frames.len());
     for (k, frame) in m.morph_frames.iter().enumerate() {
         let what = format!("morph frame {k}");
         let d = frame
             .iter()
-            .zip(base)
+            .zip(&positions)
             .enumerate()
             .map(|(i, (&p, &b))| {
-                vec3_f32(to_gltf(p) - b).ok_or_else(|| non_finite(&m.name, &what, i))
+                vec3_f32(to_gltf(p) - c - v3(b)).ok_or_else(|| non_finite(name, &what, i))
             })
             .collect::<Result<Vec<_>, _>>()?;
         morph_deltas.push(d);
     }
-    Ok(morph_deltas)
+    Ok(Placement {
+        translation,
+        positions,
+        morph_deltas,
+    })
+}
+
+/// glTF (Y up) back to slidecast's world (Z up): the inverse of [`to_gltf`].
+pub(super) fn from_gltf(p: DVec3) -> DVec3 {
+    DVec3::new(p.x, -p.z, p.y)
+}
+
+/// What a viewer composes from the float data of mesh `m` as [`prepare`] writes it, in
+/// slidecast's world: per frame (the morph frames, or the one set of positions) the node's
+/// translation plus the offset, `c + f32(offset + delta)` (the morph sum is `f32`, as a GPU
+/// adds it). An error as [`prepare`]'s.
+pub fn written_frames(m: &ExportMesh) -> Result<Vec<Vec<DVec3>>, ExportError> {
+    let p = place(m)?;
+    let c = v3(p.translation);
+    let world = |o: [f32; 3]| from_gltf(c + v3(o));
+    if p.morph_deltas.is_empty() {
+        return Ok(vec![p.positions.iter().map(|&o| world(o)).collect()]);
+    }
+    Ok(p.morph_deltas
+        .iter()
+        .map(|d| {
+            p.positions
+                .iter()
+                .zip(d)
+                .map(|(b, d)| world([b[0] + d[0], b[1] + d[1], b[2] + d[2]]))
+                .collect()
+        })
+        .collect())
 }
 
 /// Writes every prepared mesh and its node (with the material `material_of` gives it, and
@@ -244,7 +330,7 @@ pub(super) fn add_meshes<'a>(
         let node = b.root.push(json::Node {
             mesh: Some(mesh_idx),
             name: Some(m.name.clone()),
-            translation: q.as_ref().map(|q| q.translation),
+            translation: Some(q.as_ref().map_or(p.translation, |q| q.translation)),
             scale,
             extras,
             ..Default::default()

@@ -101,6 +101,14 @@ pub fn to_gltf(p: DVec3) -> DVec3 {
     DVec3::new(p.x, p.z, -p.y)
 }
 
+pub use meshes::written_frames;
+
+/// Where a viewer puts a camera or light node placed at world point `p`: its `f32` translation,
+/// back in slidecast's world (`None` when `p` does not fit an `f32`).
+pub fn written_point(p: DVec3) -> Option<DVec3> {
+    vec3_f32(to_gltf(p)).map(|v| meshes::from_gltf(meshes::v3(v)))
+}
+
 /// The rotation (glTF frame) that turns a camera's local -Z toward `target` and its +Y toward
 /// `up` (see the module doc), or `None` when degenerate (see [`LOOK_AT_MIN_SINE`],
 /// [`LOOK_AT_MIN_RELATIVE_DISTANCE`]).

@@ -85,9 +85,11 @@ fn baked_error(p: &Prepared<'_>) -> Option<f64> {
     p.src.extras.as_ref()?["slidecast"]["error_texels"]["max"].as_f64()
 }
 
-/// Every frame's vertices in the glTF frame, `f64` of the `f32`s a float file would hold.
+/// Every frame's vertices in the glTF frame, what a float file holds: the node's translation
+/// plus the `f32` offsets (and deltas).
 fn frame_positions(p: &Prepared<'_>) -> Vec<Vec<DVec3>> {
-    let base: Vec<DVec3> = p.positions.iter().map(|v| v3(*v)).collect();
+    let c = v3(p.translation);
+    let base: Vec<DVec3> = p.positions.iter().map(|v| c + v3(*v)).collect();
     if p.morph_deltas.is_empty() {
         return vec![base];
     }
@@ -138,8 +140,9 @@ fn q16(x: f64) -> i16 {
 /// The quantized data for translation `c`, scale `s`.
 fn encode(p: &Prepared<'_>, c: [f32; 3], s: f32) -> Quantized {
     let (cd, sd) = (v3(c), f64::from(s));
+    let origin = v3(p.translation);
     let pos = |v: [f32; 3]| {
-        let r = (v3(v) - cd) / sd;
+        let r = (origin + v3(v) - cd) / sd;
         [q16(r.x), q16(r.y), q16(r.z)]
     };
     let delta = |v: [f32; 3]| {

@@ -6,6 +6,11 @@ use std::collections::HashMap;
 
 use super::*;
 
+/// The largest magnitude a constant vector component (a coordinate, a direction) may have,
+/// metres: beyond it squared distances and cross products come near `f64`'s range, and no
+/// baked item could be written in `f32` within any tolerance anyway.
+pub const MAX_COORDINATE: f64 = 1e15;
+
 /// What is wrong with expression `src`: a bounded quote around the place of the error
 /// ([`quote::quoted`]), the position and the parser's message.
 fn expr_message(src: &str, e: &crate::math::expr::ExprError) -> String {
@@ -100,8 +105,26 @@ impl Ctx<'_> {
         let items = self.list(l, key, 3, "[x, y, z]")?;
         let xyz = [0, 1, 2].map(|i| self.scalar(&items[i], &format!("{key}[{i}]")));
         let [x, y, z] = xyz;
+        let (x, y, z) = (x?, y?, z?);
+        for c in [&x, &y, &z] {
+            if c.expr.depends_on(0) {
+                continue;
+            }
+            let v = c.expr.eval(&[0.0]);
+            if !(v.abs() <= MAX_COORDINATE) {
+                return Err(self.err(
+                    c.line,
+                    &c.key,
+                    format!(
+                        "is {v:e}; expected a coordinate within +-{MAX_COORDINATE:e} m \
+                         (squares and products of larger ones overflow, and float32 cannot \
+                         place anything there)"
+                    ),
+                ));
+            }
+        }
         Ok(Vector {
-            xyz: [x?, y?, z?],
+            xyz: [x, y, z],
             key: key.to_string(),
             line: self.line(l),
         })

@@ -1,0 +1,261 @@
+//! The error as written (design.md, "Error"): a viewer gets the `f32` values of the file, not
+//! the bake's `f64` ones, so each baked item's texture error is measured again on what it
+//! composes from them: every mesh node's translation plus its `f32` offsets (and morph deltas,
+//! [`crate::export::written_frames`]), the `f32` UVs, and the eye where the camera node's `f32`
+//! translation puts it ([`crate::export::written_point`]) for the bakes that depend on the eye
+//! (a reflection, an illusion cloud; a projection lies on its surface whoever looks, so its
+//! samples are taken from the scene's eye, as the bake took them). The probe is the bake's own
+//! ([`ErrorProbe`]) for projections and reflections; the illusion cloud, which does not lie on
+//! the surface, is seen along the written eye's rays ([`cloud_triangle`]).
+//!
+//! Each sample is measured twice by the same probe, on the unrounded and on the written values;
+//! the largest increase is what writing adds ([`WrittenError::added`]; none where it is within
+//! the probe's own accuracy, [`PROBE_ACCURACY_TEXELS`]), and the error as written is the bake's
+//! own figure plus that. (Measuring both with one probe keeps the difference
+//! between a bake's own measure of its pieces and this probe's of the final triangles out of
+//! the figure.) Where writing takes the error past the tolerance (so `f32`, not the bake, is at
+//! fault), or leaves most samples without a true point, the bake is refused as bad input
+//! ([`refusal`]): the scene is too far from the origin for `f32` at its size, and the message
+//! names the key that puts it there.
+
+use std::ops::Range;
+
+use glam::{DVec2, DVec3};
+use rayon::prelude::*;
+
+use super::ClipInputs;
+use crate::bake::BakedMesh;
+use crate::bake::error::{ErrorProbe, PROBE_ACCURACY_TEXELS, UvVertex, cloud_triangle};
+use crate::bake::reflection::reflect;
+use crate::export::{ExportError, ExportMesh, written_frames, written_point};
+use crate::scene::{ProjectionMethod, Scene, SceneError, SurfaceKind, Vector};
+
+/// What writing `f32` does to an item's texture error, texels.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct WrittenError {
+    /// The largest increase of a sample's error, as written against unrounded; 0 when within
+    /// the probe's own accuracy ([`PROBE_ACCURACY_TEXELS`]: no change measured).
+    pub added: f64,
+    /// Samples whose true point could not be found as written (error 0 taken).
+    pub fallbacks: u64,
+    /// Samples taken (of each of the two measures).
+    pub samples: u64,
+}
+
+/// `uv` as the `f32` a file holds, widened back.
+fn uv_f32(uv: DVec2) -> DVec2 {
+    DVec2::new(f64::from(uv.x as f32), f64::from(uv.y as f32))
+}
+
+/// Measures the item whose frames `baked` (baked from `inputs`) were encoded as `meshes`, mesh
+/// `j` showing the frames `ranges[j]`.
+pub(super) fn measure(
+    inputs: &ClipInputs<'_>,
+    baked: &[BakedMesh],
+    meshes: &[ExportMesh],
+    ranges: &[Range<usize>],
+) -> Result<WrittenError, ExportError> {
+    let mut jobs = Vec::new();
+    for (m, r) in meshes.iter().zip(ranges) {
+        let frames = written_frames(m)?;
+        let uvs: Vec<DVec2> = m.uvs.iter().flatten().map(|&w| uv_f32(w)).collect();
+        for f in r.clone() {
+            let k = (f - r.start).min(frames.len() - 1);
+            jobs.push((f, frames[k].clone(), uvs.clone(), &m.triangles));
+        }
+    }
+    let per_frame: Vec<WrittenError> = jobs
+        .into_par_iter()
+        .map(|(f, points, uvs, triangles)| {
+            frame_error(
+                inputs,
+                f,
+                &baked[f.min(baked.len() - 1)],
+                &points,
+                &uvs,
+                triangles,
+            )
+        })
+        .collect();
+    let mut w = per_frame
+        .iter()
+        .fold(WrittenError::default(), |a, w| WrittenError {
+            added: a.added.max(w.added),
+            fallbacks: a.fallbacks + w.fallbacks,
+            samples: a.samples + w.samples,
+        });
+    if w.added <= PROBE_ACCURACY_TEXELS {
+        w.added = 0.0;
+    }
+    Ok(w)
+}
+
+/// Frame `f` of `mesh` measured twice by the same probe, unrounded and with its vertices moved
+/// to `points` and UVs `uvs` (as written), sample by sample.
+fn frame_error(
+    inputs: &ClipInputs<'_>,
+    f: usize,
+    mesh: &BakedMesh,
+    points: &[DVec3],
+    uvs: &[DVec2],
+    triangles: &[[u32; 3]],
+) -> WrittenError {
+    let written: Vec<UvVertex> = mesh
+        .vertices
+        .iter()
+        .zip(points)
+        .zip(uvs)
+        .map(|((v, &p), &uv)| {
+            let mut w = *v;
+            w.at.point = p;
+            w.uv = uv;
+            w
+        })
+        .collect();
+    let mut result = WrittenError::default();
+    let (mut before, mut after) = ([0.0; 7], [0.0; 7]);
+    let kept = triangles
+        .iter()
+        .filter(|t| t[0] != t[1] && t[1] != t[2] && t[0] != t[2]);
+    for t in kept {
+        let v0 = t.map(|i| &mesh.vertices[i as usize]);
+        let v1 = t.map(|i| &written[i as usize]);
+        probe(inputs, f, v0, &mut before, false);
+        result.fallbacks += u64::from(probe(inputs, f, v1, &mut after, true));
+        for (b, a) in before.iter().zip(&after) {
+            result.added = result.added.max(a - b);
+        }
+        result.samples += 7;
+    }
+    result
+}
+
+/// The errors at the samples of triangle `v` of frame `f` into `out`, by the probe of the
+/// item's kind (see the module doc; `written`: the eye as the camera node puts it, for the
+/// bakes that depend on it); returns the fallbacks.
+fn probe(
+    inputs: &ClipInputs<'_>,
+    f: usize,
+    v: [&UvVertex; 3],
+    out: &mut [f64; 7],
+    written: bool,
+) -> u32 {
+    let eye_of = |e: DVec3| {
+        if written {
+            written_point(e).unwrap_or(e)
+        } else {
+            e
+        }
+    };
+    match inputs {
+        ClipInputs::Projection(inp) => {
+            let input = &inp[f.min(inp.len() - 1)];
+            ErrorProbe {
+                flat_pieces_exact: input.method == ProjectionMethod::Surface,
+                surface: input.surface,
+                eye: input.eye,
+                exact_uv: |p| input.exact_uv(p),
+                texels: input.texels,
+            }
+            .triangle(v, out)
+            .fallbacks
+        }
+        ClipInputs::Reflection(inp) => {
+            let input = &inp[f.min(inp.len() - 1)];
+            let eye = eye_of(input.eye);
+            ErrorProbe {
+                flat_pieces_exact: true,
+                surface: input.mirror,
+                eye,
+                exact_uv: |_| None,
+                texels: input.texels,
+            }
+            .triangle_with(v, out, |q| {
+                reflect(eye, &input.picture, q.point, q.normal).uv
+            })
+            .fallbacks
+        }
+        ClipInputs::Illusion(inp) => {
+            let input = &inp[f.min(inp.len() - 1)].projection;
+            cloud_triangle(
+                input.surface,
+                input.intersect,
+                eye_of(input.eye),
+                |p| input.exact_uv(p),
+                input.texels,
+                v.map(|x| (x.at.point, x.uv)),
+                out,
+            )
+            .fallbacks
+        }
+    }
+}
+
+/// The scene's placing key farthest from the origin at frame 0 (eye, slides, lamps, surfaces):
+/// its key, line and distance in metres.
+fn farthest_key(scene: &Scene) -> Option<(String, usize, f64)> {
+    let mut keys: Vec<&Vector> = Vec::new();
+    keys.extend(scene.eye.position.iter());
+    keys.extend(scene.eye.target.iter());
+    keys.extend(scene.slides.iter().map(|s| &s.center));
+    keys.extend(scene.projectors.iter().map(|p| &p.light));
+    for s in &scene.surfaces {
+        keys.extend(s.transform.iter().map(|t| &t.translate));
+        keys.extend(match &s.kind {
+            SurfaceKind::Sphere { center, .. }
+            | SurfaceKind::Torus { center, .. }
+            | SurfaceKind::Plane { center, .. }
+            | SurfaceKind::Box { center, .. } => Some(center),
+            _ => None,
+        });
+    }
+    keys.into_iter()
+        .map(|v| {
+            let p = DVec3::from_array(v.xyz.each_ref().map(|s| s.expr.eval(&[0.0])));
+            (v.key.clone(), v.line, p.abs().max_element())
+        })
+        .filter(|k| k.2.is_finite())
+        .max_by(|a, b| a.2.total_cmp(&b.2))
+}
+
+/// Bad input when the bake's own error `baked` plus what writing measurably added passes
+/// `tolerance`, or when most samples as written find no true point: `f32` cannot hold item
+/// `node` this far out (the caller has already baked it again to a tighter tolerance where
+/// writing added less than half the tolerance).
+pub(super) fn refusal(
+    scene: &Scene,
+    node: &str,
+    written: &WrittenError,
+    baked: f64,
+    tolerance: f64,
+) -> Option<SceneError> {
+    let unmeasured = written.samples > 0 && 2 * written.fallbacks > written.samples;
+    let error = baked + written.added;
+    let over = error > tolerance && written.added > 0.0;
+    if !(over || unmeasured) {
+        return None;
+    }
+    let (key, line, far) = farthest_key(scene).unwrap_or(("eye.position".into(), 0, 0.0));
+    let step = f64::from((far as f32).next_up()) - f64::from(far as f32);
+    let what = if unmeasured {
+        format!(
+            "its texture error cannot be measured: {} of {} samples found no true point",
+            written.fallbacks, written.samples
+        )
+    } else {
+        format!(
+            "it shows a texture error of {error:.3} texels (the bake's own {baked:.3}), over \
+             the tolerance of {tolerance} texels"
+        )
+    };
+    Some(SceneError::Invalid {
+        path: scene.path.clone(),
+        line,
+        key,
+        message: format!(
+            "places the scene {far:.3e} m from the origin, where float32 (what glTF stores) \
+             steps by {step:.3e} m: written, {node} is wrong there ({what}); expected the \
+             scene nearer the origin, or a larger tolerance"
+        ),
+    })
+}
