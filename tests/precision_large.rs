@@ -1,0 +1,239 @@
+//! Large coordinates (issue 14, item 3): `scenes/sphere.toml` moved by [d, d, 0] for d = 1e6,
+//! 1e7, 1e8 bakes to triangles that all have area, placed where the scene puts them, and the
+//! error the file reports is the error measured here, independently, on what the file holds:
+//! the node's translation plus its float32 offsets (composed in f64, as a viewer's matrices
+//! do), the float32 UVs and normals, the camera's float32 translation; the true point of each
+//! sample is found on the analytic sphere and its exact UV by projecting it from the lamp into
+//! the slide. A coordinate of 1e308 is refused at load, naming its key.
+
+mod common;
+
+use glam::{DVec2, DVec3};
+use slidecast::scene::parse_scene;
+use std::path::Path;
+
+const SPHERE: &str = include_str!("../scenes/sphere.toml");
+
+/// `scenes/sphere.toml` with every placing coordinate moved by `[d, d, 0]`.
+fn moved(d: f64) -> String {
+    SPHERE
+        .lines()
+        .map(|l| {
+            let keys = ["position = [", "target = [", "center = [", "light = ["];
+            match keys.iter().find(|k| l.starts_with(*k)) {
+                Some(k) => {
+                    let v: Vec<f64> = l[k.len()..l.len() - 1]
+                        .split(',')
+                        .map(|x| x.trim().parse().unwrap())
+                        .collect();
+                    format!("{k}{:?}, {:?}, {:?}]", v[0] + d, v[1] + d, v[2])
+                }
+                None => l.to_owned(),
+            }
+        })
+        .collect::<Vec<_>>()
+        .join("\n")
+}
+
+/// glTF (Y up) to slidecast's world (Z up).
+fn world(p: [f64; 3]) -> DVec3 {
+    DVec3::new(p[0], -p[2], p[1])
+}
+
+/// What the file holds of one node: world vertices (translation + offsets), UVs, normals,
+/// triangles, its extras.
+struct Read {
+    points: Vec<DVec3>,
+    uvs: Vec<DVec2>,
+    normals: Vec<DVec3>,
+    triangles: Vec<[usize; 3]>,
+    extras: serde_json::Value,
+    eye: DVec3,
+    texels: DVec2,
+}
+
+fn read(path: &Path, name: &str) -> Read {
+    let (doc, buffers, images) = gltf::import(path).unwrap();
+    let node_of = |n: &str| doc.nodes().find(|x| x.name() == Some(n)).unwrap();
+    let node = node_of(name);
+    let (t, _, _) = node.transform().decomposed();
+    let t = t.map(f64::from);
+    let prim = node.mesh().unwrap().primitives().next().unwrap();
+    let r = prim.reader(|b| Some(&buffers[b.index()]));
+    let points = r
+        .read_positions()
+        .unwrap()
+        .map(|p| world([t[0] + p[0] as f64, t[1] + p[1] as f64, t[2] + p[2] as f64]))
+        .collect();
+    let uvs = r
+        .read_tex_coords(0)
+        .unwrap()
+        .into_f32()
+        .map(|w| DVec2::new(w[0] as f64, w[1] as f64))
+        .collect();
+    let normals = r
+        .read_normals()
+        .unwrap()
+        .map(|n| world(n.map(f64::from)))
+        .collect();
+    let idx: Vec<usize> = r
+        .read_indices()
+        .unwrap()
+        .into_u32()
+        .map(|i| i as usize)
+        .collect();
+    let extras = serde_json::from_str(node.extras().as_ref().unwrap().get()).unwrap();
+    let (e, _, _) = node_of("eye").transform().decomposed();
+    Read {
+        points,
+        uvs,
+        normals,
+        triangles: idx.chunks(3).map(|c| [c[0], c[1], c[2]]).collect(),
+        extras,
+        eye: world(e.map(f64::from)),
+        texels: DVec2::new(images[0].width as f64, images[0].height as f64),
+    }
+}
+
+/// The nearer point where the line `o + s dir` meets the sphere (centre `c`, radius `r`) to
+/// `near` (parameter closest to `s_near`), if it does.
+fn sphere_hit(o: DVec3, dir: DVec3, c: DVec3, r: f64, s_near: f64) -> Option<DVec3> {
+    let d = dir.normalize();
+    let oc = o - c;
+    let b = oc.dot(d);
+    let disc = b * b - (oc.length_squared() - r * r);
+    if disc < 0.0 {
+        return None;
+    }
+    let q = disc.sqrt();
+    let s = [-b - q, -b + q]
+        .into_iter()
+        .min_by(|x, y| (x - s_near).abs().total_cmp(&(y - s_near).abs()))?;
+    Some(o + d * s)
+}
+
+/// The texture error of the written mesh at the bake's seven samples per triangle, measured as
+/// design.md defines it, on the sphere: max over all samples.
+fn measured_error(f: &Read, d: f64, scene_text: &str) -> f64 {
+    let scene = parse_scene(scene_text, Path::new("moved.toml"), Path::new(".")).unwrap();
+    let pose = scene.pose(0).unwrap();
+    let (light, frame) = (pose.projectors[0].light, pose.projectors[0].frame);
+    let (c, r) = (DVec3::new(d, d - 1.0, 1.5), 2.2);
+    let samples = slidecast::bake::error::SAMPLES;
+    let mut worst: f64 = 0.0;
+    for t in &f.triangles {
+        let [a, b, cc] = t.map(|i| i);
+        for w in samples {
+            let p = f.points[a] * w[0] + f.points[b] * w[1] + f.points[cc] * w[2];
+            let shown = f.uvs[a] * w[0] + f.uvs[b] * w[1] + f.uvs[cc] * w[2];
+            let n = (f.normals[a] * w[0] + f.normals[b] * w[1] + f.normals[cc] * w[2]).normalize();
+            let view = p - f.eye;
+            let grazing = view.normalize().dot(n).abs() < slidecast::bake::error::GRAZING_COSINE;
+            let truth = if grazing {
+                sphere_hit(p, n, c, r, 0.0)
+            } else {
+                sphere_hit(f.eye, view, c, r, view.length())
+            };
+            let Some(q) = truth else { continue };
+            let Some((uv, s)) = frame.project(light, q) else {
+                continue;
+            };
+            if s <= 1.0 {
+                worst = worst.max(((uv - shown) * f.texels).length());
+            }
+        }
+    }
+    worst
+}
+
+#[test]
+fn the_moved_sphere_is_written_whole_and_its_error_is_the_written_one() {
+    let dir = common::Dir::new();
+    let base_path = dir.join("base.glb");
+    let out = common::slidecast([
+        "bake",
+        "scenes/sphere.toml",
+        "-o",
+        base_path.to_str().unwrap(),
+    ]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let base = read(&base_path, "projection:lamp:ball");
+    for d in [1e6, 1e7, 1e8] {
+        let text = moved(d);
+        let scene = dir.write(format!("moved_{d:e}.toml"), &text);
+        let glb = dir.join(format!("moved_{d:e}.glb"));
+        let out = common::slidecast(["bake", scene.to_str().unwrap(), "-o", glb.to_str().unwrap()]);
+        assert!(
+            out.status.success(),
+            "{d:e}: {}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        let f = read(&glb, "projection:lamp:ball");
+        let flat = f
+            .triangles
+            .iter()
+            .filter(|t| {
+                let [a, b, c] = t.map(|i| f.points[i]);
+                (b - a).cross(c - a).length() < 1e-12
+            })
+            .count();
+        assert_eq!(
+            flat,
+            0,
+            "{d:e}: {flat} of {} triangles without area",
+            f.triangles.len()
+        );
+        let reported = f.extras["slidecast"]["error_texels"]["max"]
+            .as_f64()
+            .unwrap();
+        let measured = measured_error(&f, d, &text);
+        let accuracy = slidecast::bake::error::PROBE_ACCURACY_TEXELS;
+        assert!(
+            (reported - measured).abs() <= accuracy,
+            "{d:e}: reported {reported}, measured on the file {measured}"
+        );
+        assert!(measured <= 0.5 + accuracy, "{d:e}: {measured} texels");
+        eprintln!("{d:e}: reported {reported:.4}, measured on the file {measured:.4} texels");
+        // where the bake made the same triangles, they sit where the unmoved ones do, moved
+        if f.triangles == base.triangles {
+            let shift = DVec3::new(d, d, 0.0);
+            let off = f
+                .points
+                .iter()
+                .zip(&base.points)
+                .map(|(p, q)| (*p - shift - *q).length())
+                .fold(0.0, f64::max);
+            // the f64 bake's own root finding is relative to the coordinates' size (about
+            // 1e-10 of it); float32 offsets from the node's centre add about 1e-7 m
+            let allowed = 1e-10 * d + 1e-6;
+            assert!(
+                off < allowed,
+                "{d:e}: vertices {off} m off the unmoved bake's"
+            );
+            eprintln!("{d:e}: same triangles, vertices within {off:.2e} m of the unmoved bake's");
+        } else {
+            // the f64 bake itself decides a few borders differently this far out
+            assert!(d >= 1e7, "{d:e}: the bake changed its triangles");
+        }
+    }
+}
+
+#[test]
+fn a_coordinate_of_1e308_is_refused_at_load_with_its_key() {
+    let dir = common::Dir::new();
+    let text = SPHERE.replace("center = [0, -1, 1.5]", "center = [1e308, -1, 1.5]");
+    assert_ne!(text, SPHERE);
+    let scene = dir.write("far.toml", &text);
+    let out = common::slidecast(["bake", scene.to_str().unwrap(), "-o", "/dev/null/x.glb"]);
+    assert_eq!(out.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        err.contains("surface[0].center[0]") && err.contains("1e15"),
+        "{err}"
+    );
+    assert!(err.contains(":20:"), "the line of the key: {err}");
+}
