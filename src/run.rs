@@ -443,6 +443,10 @@ impl ItemSink<'_> {
         if let Some(e) = written::refusal(self.scene, node, &w, stats.error_max, tolerance) {
             return Err(e.into());
         }
+        if self.scene.output.compress == Compress::Quantize {
+            let q = written::measure_quantized(inputs, baked, &encoded.meshes, &ranges)?;
+            self.export.quantization_measured.extend(q);
+        }
         let unrounded = (stats.error_max, stats.error_p99);
         stats.error_max += w.added;
         stats.error_p99 += w.added;

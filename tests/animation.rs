@@ -42,6 +42,8 @@ fn morph_targets_carry_every_frame_with_exact_uvs() {
     let mesh = node.mesh().unwrap();
     let prim = mesh.primitives().next().unwrap();
     let reader = prim.reader(get);
+    // POSITION holds offsets from the node's translation (scene-format.md, "What the glTF holds")
+    let (t, _, _) = node.transform().decomposed();
     let base: Vec<[f32; 3]> = reader.read_positions().unwrap().collect();
     let uvs: Vec<[f32; 2]> = reader.read_tex_coords(0).unwrap().into_f32().collect();
     let targets: Vec<Vec<[f32; 3]>> = reader
@@ -89,7 +91,8 @@ fn morph_targets_carry_every_frame_with_exact_uvs() {
         let proj = &pose.projectors[0];
         let mut worst: f64 = 0.0;
         for ((b, d), uv) in base.iter().zip(target).zip(&uvs) {
-            let p = z_up([b[0] + d[0], b[1] + d[1], b[2] + d[2]]);
+            let o = [b[0] + d[0], b[1] + d[1], b[2] + d[2]];
+            let p = z_up(t) + z_up(o);
             let exact = proj.frame.project(proj.light, p).unwrap().0;
             worst = worst.max((exact - glam::DVec2::new(uv[0] as f64, uv[1] as f64)).length());
         }

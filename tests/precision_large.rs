@@ -4,7 +4,8 @@
 //! the node's translation plus its float32 offsets (composed in f64, as a viewer's matrices
 //! do), the float32 UVs and normals, the camera's float32 translation; the true point of each
 //! sample is found on the analytic sphere and its exact UV by projecting it from the lamp into
-//! the slide. A coordinate of 1e308 is refused at load, naming its key.
+//! the slide. A coordinate of 1e308 is refused at load, naming its key. The same measure bounds
+//! the error a quantized file (`compress = "quantize"`) reports.
 
 mod common;
 
@@ -56,14 +57,13 @@ fn read(path: &Path, name: &str) -> Read {
     let (doc, buffers, images) = gltf::import(path).unwrap();
     let node_of = |n: &str| doc.nodes().find(|x| x.name() == Some(n)).unwrap();
     let node = node_of(name);
-    let (t, _, _) = node.transform().decomposed();
-    let t = t.map(f64::from);
+    let (t, _, scale) = node.transform().decomposed();
+    let (t, scale) = (t.map(f64::from), f64::from(scale[0]));
     let prim = node.mesh().unwrap().primitives().next().unwrap();
     let r = prim.reader(|b| Some(&buffers[b.index()]));
-    let points = r
-        .read_positions()
-        .unwrap()
-        .map(|p| world([t[0] + p[0] as f64, t[1] + p[1] as f64, t[2] + p[2] as f64]))
+    let points = vec3s(&prim.get(&gltf::Semantic::Positions).unwrap(), &buffers)
+        .into_iter()
+        .map(|p| world([0, 1, 2].map(|k| t[k] + scale * p[k])))
         .collect();
     let uvs = r
         .read_tex_coords(0)
@@ -71,10 +71,9 @@ fn read(path: &Path, name: &str) -> Read {
         .into_f32()
         .map(|w| DVec2::new(w[0] as f64, w[1] as f64))
         .collect();
-    let normals = r
-        .read_normals()
-        .unwrap()
-        .map(|n| world(n.map(f64::from)))
+    let normals = vec3s(&prim.get(&gltf::Semantic::Normals).unwrap(), &buffers)
+        .into_iter()
+        .map(world)
         .collect();
     let idx: Vec<usize> = r
         .read_indices()
@@ -93,6 +92,37 @@ fn read(path: &Path, name: &str) -> Read {
         eye: world(e.map(f64::from)),
         texels: DVec2::new(images[0].width as f64, images[0].height as f64),
     }
+}
+
+/// The VEC3 values of an accessor as a viewer reads them: float, or normalized BYTE / SHORT
+/// (KHR_mesh_quantization) divided by 127 / 32767.
+fn vec3s(a: &gltf::Accessor, buffers: &[gltf::buffer::Data]) -> Vec<[f64; 3]> {
+    let view = a.view().unwrap();
+    let data = &buffers[view.buffer().index()][view.offset() + a.offset()..];
+    let size = a.size();
+    let stride = view.stride().unwrap_or(size);
+    let one = size / 3;
+    (0..a.count())
+        .map(|i| {
+            [0, 1, 2].map(|k| {
+                let b = &data[i * stride + k * one..];
+                match a.data_type() {
+                    gltf::accessor::DataType::F32 => {
+                        f64::from(f32::from_le_bytes([b[0], b[1], b[2], b[3]]))
+                    }
+                    gltf::accessor::DataType::I16 => {
+                        assert!(a.normalized());
+                        f64::from(i16::from_le_bytes([b[0], b[1]])) / 32767.0
+                    }
+                    gltf::accessor::DataType::I8 => {
+                        assert!(a.normalized());
+                        f64::from(b[0] as i8) / 127.0
+                    }
+                    t => panic!("unexpected component type {t:?}"),
+                }
+            })
+        })
+        .collect()
 }
 
 /// The nearer point where the line `o + s dir` meets the sphere (centre `c`, radius `r`) to
@@ -236,4 +266,38 @@ fn a_coordinate_of_1e308_is_refused_at_load_with_its_key() {
         "{err}"
     );
     assert!(err.contains(":20:"), "the line of the key: {err}");
+}
+
+/// `compress = "quantize"`: the error the file reports after quantizing is no smaller than the
+/// error measured here on the dequantized values (the report adds the largest increase the
+/// bake's probe measured to the bake's own figure, a bound), and within the tolerance.
+#[test]
+fn the_quantized_error_reported_bounds_the_error_measured_on_the_file() {
+    let dir = common::Dir::new();
+    let glb = dir.join("q.glb");
+    let out = common::slidecast([
+        "bake",
+        "scenes/sphere.toml",
+        "--compress",
+        "quantize",
+        "-o",
+        glb.to_str().unwrap(),
+    ]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let f = read(&glb, "projection:lamp:ball");
+    let q = &f.extras["slidecast"]["quantization"];
+    assert_eq!(q["quantized"], true, "{q}");
+    let reported = q["error_texels"].as_f64().unwrap();
+    let measured = measured_error(&f, 0.0, SPHERE);
+    let accuracy = slidecast::bake::error::PROBE_ACCURACY_TEXELS;
+    eprintln!("quantized: reported {reported:.4}, measured on the file {measured:.4} texels");
+    assert!(
+        measured <= reported + accuracy,
+        "reported {reported}, measured {measured}"
+    );
+    assert!(reported <= 0.5, "{reported}");
 }

@@ -26,7 +26,9 @@ use std::path::PathBuf;
 
 use glam::{DVec2, DVec3};
 
-pub use gltf::{Format, write_scene, write_scene_with, written_frames, written_point};
+pub use gltf::{
+    Format, quantized_frames, write_scene, write_scene_with, written_frames, written_point,
+};
 
 /// An encoded picture (a slide's image) to embed or write beside the glTF.
 #[derive(Clone, Debug)]
@@ -180,6 +182,11 @@ pub struct ExportScene {
     pub generator_extras: Option<serde_json::Value>,
     /// How vertex data is stored.
     pub compression: Compression,
+    /// With [`Compression::Quantize`]: the texture error quantizing adds to a mesh, texels, as
+    /// the bake's own probe measured it on the dequantized values ([`quantized_frames`]), by
+    /// mesh name. A mesh listed here is quantized or not by that figure; the others by the
+    /// first-order measure of the `quantize` module.
+    pub quantization_measured: Vec<(String, f64)>,
 }
 
 /// How vertex data is stored (`[output] compress`).

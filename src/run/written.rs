@@ -16,7 +16,9 @@
 //! the figure.) Where writing takes the error past the tolerance (so `f32`, not the bake, is at
 //! fault), or leaves most samples without a true point, the bake is refused as bad input
 //! ([`refusal`]): the scene is too far from the origin for `f32` at its size, and the message
-//! names the key that puts it there.
+//! names the key that puts it there. With `compress = "quantize"` the same probe measures what
+//! the quantized integers decode to ([`measure_quantized`]), and that figure decides whether a
+//! mesh is written quantized.
 
 use std::ops::Range;
 
@@ -27,7 +29,7 @@ use super::ClipInputs;
 use crate::bake::BakedMesh;
 use crate::bake::error::{ErrorProbe, PROBE_ACCURACY_TEXELS, UvVertex, cloud_triangle};
 use crate::bake::reflection::reflect;
-use crate::export::{ExportError, ExportMesh, written_frames, written_point};
+use crate::export::{ExportError, ExportMesh, quantized_frames, written_frames, written_point};
 use crate::scene::{ProjectionMethod, Scene, SceneError, SurfaceKind, Vector};
 
 /// What writing `f32` does to an item's texture error, texels.
@@ -47,21 +49,56 @@ fn uv_f32(uv: DVec2) -> DVec2 {
     DVec2::new(f64::from(uv.x as f32), f64::from(uv.y as f32))
 }
 
+/// Written values of one mesh: every frame's world positions, the UVs, the triangles, and the
+/// item frames it shows.
+type Values<'m> = (Vec<Vec<DVec3>>, Vec<DVec2>, &'m [[u32; 3]], Range<usize>);
+
 /// Measures the item whose frames `baked` (baked from `inputs`) were encoded as `meshes`, mesh
-/// `j` showing the frames `ranges[j]`.
+/// `j` showing the frames `ranges[j]`, as a float file holds them.
 pub(super) fn measure(
     inputs: &ClipInputs<'_>,
     baked: &[BakedMesh],
     meshes: &[ExportMesh],
     ranges: &[Range<usize>],
 ) -> Result<WrittenError, ExportError> {
-    let mut jobs = Vec::new();
+    let mut values = Vec::with_capacity(meshes.len());
     for (m, r) in meshes.iter().zip(ranges) {
-        let frames = written_frames(m)?;
         let uvs: Vec<DVec2> = m.uvs.iter().flatten().map(|&w| uv_f32(w)).collect();
+        values.push((written_frames(m)?, uvs, m.triangles.as_slice(), r.clone()));
+    }
+    Ok(measure_values(inputs, baked, &values))
+}
+
+/// What quantizing adds to each of `meshes` (as [`measure`] takes them), measured by the same
+/// probe on what a viewer decodes ([`quantized_frames`]): `(mesh name, texels)`.
+pub(super) fn measure_quantized(
+    inputs: &ClipInputs<'_>,
+    baked: &[BakedMesh],
+    meshes: &[ExportMesh],
+    ranges: &[Range<usize>],
+) -> Result<Vec<(String, f64)>, ExportError> {
+    let mut out = Vec::with_capacity(meshes.len());
+    for (m, r) in meshes.iter().zip(ranges) {
+        if let Some((frames, uvs)) = quantized_frames(m)? {
+            let values = [(frames, uvs, m.triangles.as_slice(), r.clone())];
+            out.push((m.name.clone(), measure_values(inputs, baked, &values).added));
+        }
+    }
+    Ok(out)
+}
+
+/// [`frame_error`] over every frame of `values`, gathered; an increase within the probe's own
+/// accuracy counts as none.
+fn measure_values(
+    inputs: &ClipInputs<'_>,
+    baked: &[BakedMesh],
+    values: &[Values<'_>],
+) -> WrittenError {
+    let mut jobs = Vec::new();
+    for (frames, uvs, triangles, r) in values {
         for f in r.clone() {
             let k = (f - r.start).min(frames.len() - 1);
-            jobs.push((f, frames[k].clone(), uvs.clone(), &m.triangles));
+            jobs.push((f, &frames[k], uvs, *triangles));
         }
     }
     let per_frame: Vec<WrittenError> = jobs
@@ -71,8 +108,8 @@ pub(super) fn measure(
                 inputs,
                 f,
                 &baked[f.min(baked.len() - 1)],
-                &points,
-                &uvs,
+                points,
+                uvs,
                 triangles,
             )
         })
@@ -87,7 +124,7 @@ pub(super) fn measure(
     if w.added <= PROBE_ACCURACY_TEXELS {
         w.added = 0.0;
     }
-    Ok(w)
+    w
 }
 
 /// Frame `f` of `mesh` measured twice by the same probe, unrounded and with its vertices moved

@@ -102,6 +102,7 @@ pub fn to_gltf(p: DVec3) -> DVec3 {
 }
 
 pub use meshes::written_frames;
+pub use quantize::quantized_frames;
 
 /// Where a viewer puts a camera or light node placed at world point `p`: its `f32` translation,
 /// back in slidecast's world (`None` when `p` does not fit an `f32`).
@@ -295,7 +296,12 @@ fn quantize_meshes(
     let out: Vec<_> = prepared
         .iter()
         .map(|p| {
-            let (q, report) = quantize::quantize(p, scene, tolerance);
+            let measured = scene
+                .quantization_measured
+                .iter()
+                .find(|(name, _)| *name == p.src.name)
+                .map(|m| m.1);
+            let (q, report) = quantize::quantize(p, scene, tolerance, measured);
             stats.quantized.push(report.clone());
             (q, Some(report))
         })

@@ -18,11 +18,16 @@
 //! affine map from the triangle's plane to texels, the first-order change of the picture a
 //! viewer shows there); a triangle's largest added error bounds the added error inside it, the
 //! barycentric mix of its vertices'. The bake's own error (its extras) plus that is the error
-//! after quantizing; a mesh for which it would pass the tolerance keeps its float data.
+//! after quantizing; a mesh for which it would pass the tolerance keeps its float data. Where
+//! the run measured the added error with the bake's own probe on the dequantized values
+//! ([`quantized_frames`], [`super::super::ExportScene::quantization_measured`]), that figure is
+//! taken instead of this first-order one.
 
 use glam::{DMat2, DVec2, DVec3};
 
-use super::super::{ExportMaterial, ExportScene, QuantizedMesh};
+use super::super::{
+    ExportError, ExportMaterial, ExportMesh, ExportScene, QuantizedMesh, WriteStats,
+};
 use super::meshes::Prepared;
 
 /// Largest SHORT normalized magnitude.
@@ -45,11 +50,13 @@ pub(super) struct Quantized {
 }
 
 /// Quantizes mesh `p` unless that would take its texture error past `tolerance`; says what it
-/// measured either way.
+/// measured either way. `measured`: the added error as the bake's probe measured it on the
+/// dequantized values (run's figure), taken instead of the first-order one.
 pub(super) fn quantize(
     p: &Prepared<'_>,
     scene: &ExportScene,
     tolerance: f64,
+    measured: Option<f64>,
 ) -> (Option<Quantized>, QuantizedMesh) {
     let (translation, scale) = frame_box(p);
     let q = encode(p, translation, scale);
@@ -60,7 +67,7 @@ pub(super) fn quantize(
         }
         ExportMaterial::Plain { .. } => None,
     };
-    let added = texels.map(|t| added_error(p, &q, t));
+    let added = texels.map(|t| measured.unwrap_or_else(|| added_error(p, &q, t)));
     let baked = baked_error(p);
     let error = match (baked, added) {
         (Some(b), Some(a)) => Some(b + a),
@@ -207,6 +214,27 @@ fn decoded(q: &Quantized, p: &Prepared<'_>) -> (Vec<Vec<DVec3>>, Vec<DVec2>) {
         (None, None) => Vec::new(),
     };
     (frames, uvs)
+}
+
+/// What a viewer decodes from mesh `m` written quantized (the node's translation plus scale
+/// times the normalized integers, the UVs as written), in slidecast's world: the positions of
+/// every frame and the UVs. `None` for a mesh left without triangles (not written); an error
+/// as [`super::meshes::prepare`]'s.
+pub fn quantized_frames(
+    m: &ExportMesh,
+) -> Result<Option<(Vec<Vec<DVec3>>, Vec<DVec2>)>, ExportError> {
+    let mut stats = WriteStats::default();
+    let Some(p) = super::meshes::prepare(m, usize::MAX, &mut stats)? else {
+        return Ok(None);
+    };
+    let (translation, scale) = frame_box(&p);
+    let q = encode(&p, translation, scale);
+    let (frames, uvs) = decoded(&q, &p);
+    let world = frames
+        .into_iter()
+        .map(|f| f.into_iter().map(super::meshes::from_gltf).collect())
+        .collect();
+    Ok(Some((world, uvs)))
 }
 
 /// The largest texture error quantizing adds, texels (see the module doc); `texels` is the
