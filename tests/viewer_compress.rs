@@ -140,7 +140,8 @@ fn quantized_bakes_decode_to_the_float_bake_and_stay_within_the_tolerance() {
     ] {
         let (fnode, fprim) = node(&fj, name);
         let (qnode, qprim) = node(&qj, name);
-        assert!(fnode["translation"].is_null());
+        // the float node is placed at its own centre too (POSITION holds offsets from it)
+        let ft: Vec<f64> = serde_json::from_value(fnode["translation"].clone()).unwrap();
         let c: Vec<f64> = serde_json::from_value(qnode["translation"].clone()).unwrap();
         let s = qnode["scale"][0].as_f64().unwrap();
         assert!(s > 0.0, "{name}: scale {s}");
@@ -155,9 +156,9 @@ fn quantized_bakes_decode_to_the_float_bake_and_stay_within_the_tolerance() {
         assert_eq!(fp.len(), qp.len(), "{name}");
         for (f, q) in fp.iter().zip(&qp) {
             for k in 0..3 {
-                let d = (c[k] + s * q[k] - f[k]).abs();
+                let d = (c[k] + s * q[k] - (ft[k] + f[k])).abs();
                 assert!(
-                    d <= 0.51 * step + 1e-6 * f[k].abs(),
+                    d <= 0.51 * step + 1e-6 * (ft[k] + f[k]).abs(),
                     "{name}: {d} > half a step {step}"
                 );
             }

@@ -72,7 +72,8 @@ pub fn encode_item_ranges(
         let mut mesh = frames.into_iter().next().expect("one frame at least");
         mesh.name = name.to_string();
         export.meshes.push(mesh);
-        return (Encoding::Still, vec![0..n]);
+        let all: Range<usize> = 0..n;
+        return (Encoding::Still, vec![all]);
     }
     let end = times.last().copied().unwrap_or(0.0);
     let visibility = |a: usize, b: usize| -> Vec<(f64, bool)> {

@@ -216,13 +216,15 @@ fn decoded(q: &Quantized, p: &Prepared<'_>) -> (Vec<Vec<DVec3>>, Vec<DVec2>) {
     (frames, uvs)
 }
 
+/// A quantized mesh as a viewer decodes it: every frame's positions (slidecast's world) and
+/// the UVs.
+pub type Decoded = (Vec<Vec<DVec3>>, Vec<DVec2>);
+
 /// What a viewer decodes from mesh `m` written quantized (the node's translation plus scale
 /// times the normalized integers, the UVs as written), in slidecast's world: the positions of
 /// every frame and the UVs. `None` for a mesh left without triangles (not written); an error
 /// as [`super::meshes::prepare`]'s.
-pub fn quantized_frames(
-    m: &ExportMesh,
-) -> Result<Option<(Vec<Vec<DVec3>>, Vec<DVec2>)>, ExportError> {
+pub fn quantized_frames(m: &ExportMesh) -> Result<Option<Decoded>, ExportError> {
     let mut stats = WriteStats::default();
     let Some(p) = super::meshes::prepare(m, usize::MAX, &mut stats)? else {
         return Ok(None);
