@@ -7,7 +7,7 @@
 
 use glam::{DVec2, DVec3};
 
-use super::{PIN_ACCEPT_FACTOR, PIN_MAX_STEPS, PosedSurface};
+use super::{PIN_ACCEPT_FACTOR, PIN_MAX_STEPS, PosedSurface, SurfaceParam};
 use crate::geom::SINGULAR_RELATIVE;
 use crate::math::expr::LANES;
 
@@ -54,12 +54,12 @@ struct Lane {
 }
 
 impl PosedSurface {
-    /// The point [`PosedSurface::pin_patch_to_line`] pins for each request: `out[i]` for
+    /// The point [`PosedSurface::pin_patch_to_line`] pins for each request, with its patch parameter: `out[i]` for
     /// `requests[i]` (`None` where Newton fails). Newton runs in the surface's local frame (the
     /// line and the tolerance mapped there once), with the same steps and stopping rule; the
     /// points may differ from the scalar pin's in the last bits. `out` must be as long as
     /// `requests`.
-    pub fn pin_patches_to_lines(&self, requests: &[PinRequest], out: &mut [Option<DVec3>]) {
+    pub fn pin_patches_to_lines(&self, requests: &[PinRequest], out: &mut [Option<(DVec3, DVec2)>]) {
         assert_eq!(requests.len(), out.len(), "one answer per request");
         for (group, answers) in requests.chunks(LANES).zip(out.chunks_mut(LANES)) {
             let patch = group[0].patch;
@@ -69,14 +69,17 @@ impl PosedSurface {
                 for (r, a) in group.iter().zip(answers.iter_mut()) {
                     *a = self
                         .pin_patch_to_line(r.origin, r.dir, (r.patch, r.uv), r.near, r.tolerance)
-                        .map(|(_, q)| q.point);
+                        .map(|(_, q)| match q.param {
+                            SurfaceParam::Patch { uv, .. } => (q.point, uv),
+                            SurfaceParam::Flat => (q.point, r.uv),
+                        });
                 }
             }
         }
     }
 
     /// Up to [`LANES`] requests on one patch, in step (see the module docs).
-    fn pin_group(&self, group: &[PinRequest], out: &mut [Option<DVec3>]) {
+    fn pin_group(&self, group: &[PinRequest], out: &mut [Option<(DVec3, DVec2)>]) {
         let patch = group[0].patch;
         let t = &self.transform;
         let mut lanes = [Lane {
@@ -123,7 +126,7 @@ impl PosedSurface {
                         lane.tolerance
                     };
                     if residual <= accept {
-                        out[k] = Some(t.point(p.point));
+                        out[k] = Some((t.point(p.point), lane.uv));
                     }
                     lane.active = false;
                 } else if let Some(d) = newton_step(
@@ -215,7 +218,7 @@ mod tests {
             let scalar =
                 surface.pin_patch_to_line(r.origin, r.dir, (r.patch, r.uv), r.near, r.tolerance);
             match (got, scalar) {
-                (Some(p), Some((_, q))) => {
+                (Some((p, _)), Some((_, q))) => {
                     found += 1;
                     assert!(
                         (*p - q.point).length() <= 4.0 * r.tolerance + 1e-12,

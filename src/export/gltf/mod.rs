@@ -101,6 +101,15 @@ pub fn to_gltf(p: DVec3) -> DVec3 {
     DVec3::new(p.x, p.z, -p.y)
 }
 
+pub use meshes::written_frames;
+pub use quantize::quantized_frames;
+
+/// Where a viewer puts a camera or light node placed at world point `p`: its `f32` translation,
+/// back in slidecast's world (`None` when `p` does not fit an `f32`).
+pub fn written_point(p: DVec3) -> Option<DVec3> {
+    vec3_f32(to_gltf(p)).map(|v| meshes::from_gltf(meshes::v3(v)))
+}
+
 /// The rotation (glTF frame) that turns a camera's local -Z toward `target` and its +Y toward
 /// `up` (see the module doc), or `None` when degenerate (see [`LOOK_AT_MIN_SINE`],
 /// [`LOOK_AT_MIN_RELATIVE_DISTANCE`]).
@@ -287,7 +296,12 @@ fn quantize_meshes(
     let out: Vec<_> = prepared
         .iter()
         .map(|p| {
-            let (q, report) = quantize::quantize(p, scene, tolerance);
+            let measured = scene
+                .quantization_measured
+                .iter()
+                .find(|(name, _)| *name == p.src.name)
+                .map(|m| m.1);
+            let (q, report) = quantize::quantize(p, scene, tolerance, measured);
             stats.quantized.push(report.clone());
             (q, Some(report))
         })
