@@ -165,8 +165,9 @@ enum Command {
         /// quick look at an animation.
         #[arg(long, value_name = "N", value_parser = clap::value_parser!(u32).range(1..))]
         frames: Option<u32>,
-        /// How vertex data is stored, instead of the scene's output.compress: none (f32) or
-        /// quantize (KHR_mesh_quantization where the texture error stays within the tolerance).
+        /// How vertex data is stored, instead of the scene's output.compress: none (f32),
+        /// quantize (KHR_mesh_quantization where the texture error stays within the tolerance)
+        /// or meshopt (quantize, then EXT_meshopt_compression: three.js with its decoder).
         #[arg(long, value_name = "HOW", value_parser = slidecast::scene::Compress::NAMES)]
         compress: Option<String>,
         /// Print nothing but errors.

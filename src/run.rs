@@ -207,7 +207,7 @@ pub fn bake_scene_watched(
     };
     let reduced;
     let baked = match scene.output.compress {
-        Compress::Quantize => {
+        Compress::Quantize | Compress::Meshopt => {
             reduced = quantize_share(scene);
             &reduced
         }
@@ -217,6 +217,9 @@ pub fn bake_scene_watched(
     export.compression = match scene.output.compress {
         Compress::None => Compression::None,
         Compress::Quantize => Compression::Quantize {
+            tolerance: scene.output.tolerance,
+        },
+        Compress::Meshopt => Compression::Meshopt {
             tolerance: scene.output.tolerance,
         },
     };

@@ -1,7 +1,8 @@
 // Loads glTF files into real three.js (GLTFLoader, AnimationMixer) in headless Chromium and
 // prints what three.js made of them as one JSON line (see tests/threejs_probe.js for its fields).
 // Usage: node tests/threejs.js NODE_MODULES_DIR CHROMIUM SPEC.json
-//   SPEC.json: {"files": [{"path": "/abs/x.glb", "fps": 24, "frames": 12}, ...]}
+//   SPEC.json: {"files": [{"path": "/abs/x.glb", "fps": 24, "frames": 12}, ...]}, and
+//   "geometry": true for each mesh's vertices in the report
 // NODE_MODULES_DIR holds the npm package `three`. The page and the files are served from a
 // server on 127.0.0.1 (an ephemeral port) that this script starts and stops; Chromium runs with a
 // temporary profile and is killed when the page has posted its report (or after the timeout,
@@ -93,7 +94,7 @@ const server = http.createServer((req, res) => {
   } else if (url === '/spec.json') {
     const files = spec.files.map((f, k) => ({ ...f, url: `/files/${k}/${path.basename(f.path)}` }));
     res.writeHead(200, { 'Content-Type': 'application/json' });
-    res.end(JSON.stringify({ files }));
+    res.end(JSON.stringify({ files, geometry: spec.geometry === true }));
   } else if (url.startsWith('/three/')) {
     const file = path.join(threeDir, path.normalize(url.slice('/three/'.length)));
     if (!file.startsWith(threeDir)) {

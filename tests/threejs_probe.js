@@ -16,6 +16,7 @@
 // }]}
 import * as THREE from 'three';
 import { GLTFLoader } from 'three/addons/loaders/GLTFLoader.js';
+import { MeshoptDecoder } from 'three/addons/libs/meshopt_decoder.module.js';
 
 // The README's lookup: GLTFLoader strips `:` and `/` from node names (PropertyBinding's
 // sanitizeNodeName) and keeps the glTF's own name in userData.name.
@@ -115,14 +116,44 @@ function frames(scene, clip, fps, count) {
   return out;
 }
 
+// An attribute's values, flat, as three.js reads them (getComponent denormalizes).
+function values(attribute) {
+  if (!attribute) return [];
+  const out = [];
+  for (let i = 0; i < attribute.count; i++) {
+    for (let c = 0; c < attribute.itemSize; c++) out.push(attribute.getComponent(i, c));
+  }
+  return out;
+}
+
+function geometry(scene) {
+  scene.updateMatrixWorld(true);
+  const out = {};
+  scene.traverse((o) => {
+    if (!o.isMesh || o.userData.name === undefined) return;
+    const g = o.geometry;
+    out[o.userData.name] = {
+      matrix: Array.from(o.matrixWorld.elements),
+      position: values(g.attributes.position),
+      uv: values(g.attributes.uv),
+      index: g.index ? Array.from(g.index.array) : [],
+      morph: (g.morphAttributes.position || []).map(values),
+    };
+  });
+  return out;
+}
+
 async function main() {
   const spec = await (await fetch('/spec.json')).json();
   const loader = new GLTFLoader();
+  loader.setMeshoptDecoder(MeshoptDecoder);
   const files = [];
   for (const f of spec.files) {
     const gltf = await loader.loadAsync(f.url);
     const clip = gltf.animations.find((a) => a.name === 'bake');
+    const shapes = spec.geometry ? geometry(gltf.scene) : {};
     files.push({
+      geometry: shapes,
       nodes: nodes(gltf.scene),
       tracks: tracks(gltf.scene, clip),
       duration: clip ? clip.duration : null,

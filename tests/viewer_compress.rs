@@ -1,7 +1,9 @@
-//! `[output] compress = "quantize"` (and `--compress`) through the real binary: the file holds
-//! KHR_mesh_quantization integers that decode to the float bake's vertices within half a step,
-//! the texture error re-measured after quantizing stays within the tolerance, the Khronos
-//! validator finds nothing, three.js plays it (frame i at i / fps) and Blender opens it.
+//! `[output] compress = "quantize"` and `"meshopt"` (and `--compress`) through the real binary:
+//! the file holds KHR_mesh_quantization integers that decode to the float bake's vertices within
+//! half a step, the texture error re-measured after quantizing stays within the tolerance, the
+//! Khronos validator finds nothing, three.js plays it (frame i at i / fps) and Blender opens it;
+//! a meshopt file's EXT_meshopt_compression views decode (meshoptimizer's decoder, and
+//! three.js's MeshoptDecoder) to the quantized file's data, and it is smaller.
 
 mod common;
 
@@ -237,8 +239,268 @@ fn a_bad_compress_value_is_an_input_error() {
     assert_eq!(o.status.code(), Some(2), "{err}");
     assert!(
         err.contains("output.compress")
-            && err.contains("none | quantize")
+            && err.contains("none | quantize | meshopt")
             && err.contains("s.toml:5"),
         "{err}"
     );
+}
+
+/// The bytes of bufferView `k` of a `.glb` (`json`, `bin`), decoded from EXT_meshopt_compression
+/// with meshoptimizer's own decoder where the view has it.
+fn view_bytes(json: &Value, bin: &[u8], k: usize) -> Vec<u8> {
+    let view = &json["bufferViews"][k];
+    let Some(ext) = view["extensions"].get("EXT_meshopt_compression") else {
+        assert_eq!(view["buffer"], 0, "view {k}");
+        let o = view["byteOffset"].as_u64().unwrap_or(0) as usize;
+        return bin[o..o + view["byteLength"].as_u64().unwrap() as usize].to_vec();
+    };
+    assert_eq!(ext["buffer"], 0, "view {k}: {ext}");
+    let o = ext["byteOffset"].as_u64().unwrap_or(0) as usize;
+    let data = &bin[o..o + ext["byteLength"].as_u64().unwrap() as usize];
+    let (count, stride) = (
+        ext["count"].as_u64().unwrap() as usize,
+        ext["byteStride"].as_u64().unwrap() as usize,
+    );
+    assert_eq!(
+        (count * stride) as u64,
+        view["byteLength"].as_u64().unwrap(),
+        "view {k}: {ext}"
+    );
+    assert!(ext.get("filter").is_none(), "view {k}: no lossy filter");
+    let index = |v: Vec<u32>| -> Vec<u8> {
+        v.iter()
+            .flat_map(|i| {
+                let b = i.to_le_bytes();
+                b[..stride].to_vec()
+            })
+            .collect()
+    };
+    match ext["mode"].as_str().unwrap() {
+        "TRIANGLES" => index(meshopt::decode_index_buffer::<u32>(data, count).unwrap()),
+        "INDICES" => index(meshopt::decode_index_sequence::<u32>(data, count).unwrap()),
+        "ATTRIBUTES" => {
+            assert_eq!(data[0], 0xa0, "view {k}: bitstream version 0");
+            macro_rules! rows {
+                ($($s:literal)*) => {
+                    match stride {
+                        $($s => meshopt::decode_vertex_buffer::<[u8; $s]>(data, count)
+                            .unwrap()
+                            .concat(),)*
+                        _ => panic!("view {k}: stride {stride}"),
+                    }
+                };
+            }
+            rows!(4 8 12 16)
+        }
+        m => panic!("view {k}: mode {m}"),
+    }
+}
+
+/// Triangles with their corners rotated to start at the smallest index (winding kept).
+fn canonical_triangles(indices: &[u32]) -> Vec<[u32; 3]> {
+    indices
+        .chunks(3)
+        .map(|t| {
+            let k = (0..3).min_by_key(|&k| t[k]).unwrap();
+            [t[k], t[(k + 1) % 3], t[(k + 2) % 3]]
+        })
+        .collect()
+}
+
+fn u16s_or_u32s(bytes: &[u8], stride: usize) -> Vec<u32> {
+    bytes
+        .chunks(stride)
+        .map(|c| match c {
+            [a, b] => u32::from(u16::from_le_bytes([*a, *b])),
+            _ => u32::from_le_bytes(c.try_into().unwrap()),
+        })
+        .collect()
+}
+
+#[test]
+fn meshopt_bakes_decode_to_the_quantized_bake_and_are_smaller() {
+    let dir = common::Dir::new();
+    let float = bake(&dir, &scene(0.4, ""), "float.glb", &[]);
+    let quant = bake(
+        &dir,
+        &scene(0.5, "compress = \"quantize\""),
+        "quant.glb",
+        &[],
+    );
+    let mopt = bake(&dir, &scene(0.5, "compress = \"meshopt\""), "mopt.glb", &[]);
+    let flag = bake(
+        &dir,
+        &scene(0.5, ""),
+        "flag.glb",
+        &["--compress", "meshopt"],
+    );
+    let (qj, qb) = read_glb(&quant);
+    let (mut mj, mb) = read_glb(&mopt);
+    let (mut gj, gb) = read_glb(&flag);
+    gj["asset"] = mj["asset"].clone();
+    assert!(
+        gj == mj && gb == mb,
+        "--compress meshopt differs from compress = \"meshopt\""
+    );
+    assert_eq!(
+        mj["extensionsRequired"],
+        serde_json::json!(["KHR_mesh_quantization", "EXT_meshopt_compression"])
+    );
+    // buffer 1: the placeholder without data, as long as every view it holds decoded
+    let fallback = &mj["buffers"][1];
+    assert!(fallback.get("uri").is_none(), "{fallback}");
+    assert_eq!(
+        fallback["extensions"]["EXT_meshopt_compression"]["fallback"],
+        true
+    );
+    let views = mj["bufferViews"].as_array().unwrap().clone();
+    let qviews = qj["bufferViews"].as_array().unwrap();
+    assert_eq!(views.len(), qviews.len());
+    let mut encoded = 0;
+    let mut modes = std::collections::BTreeSet::new();
+    let mut fallback_end = 0;
+    for (k, (v, q)) in views.iter().zip(qviews).enumerate() {
+        let got = view_bytes(&mj, &mb, k);
+        let want = view_bytes(&qj, &qb, k);
+        assert_eq!(got.len(), want.len(), "view {k}");
+        match v["extensions"].get("EXT_meshopt_compression") {
+            Some(ext) => {
+                encoded += 1;
+                assert_eq!(v["buffer"], 1, "view {k}");
+                let end = v["byteOffset"].as_u64().unwrap() + v["byteLength"].as_u64().unwrap();
+                fallback_end = fallback_end.max(end);
+                assert!(
+                    ext["byteLength"].as_u64().unwrap() < v["byteLength"].as_u64().unwrap(),
+                    "view {k} kept encoded but not smaller: {ext}"
+                );
+                let mode = ext["mode"].as_str().unwrap().to_owned();
+                if mode == "TRIANGLES" {
+                    let s = ext["byteStride"].as_u64().unwrap() as usize;
+                    assert_eq!(
+                        canonical_triangles(&u16s_or_u32s(&got, s)),
+                        canonical_triangles(&u16s_or_u32s(&want, s)),
+                        "view {k}: the same triangles, winding and order"
+                    );
+                } else {
+                    assert!(got == want, "view {k} ({mode}) decodes to other bytes");
+                }
+                modes.insert(mode);
+            }
+            None => assert!(got == want, "view {k} (not encoded) differs"),
+        }
+        for key in ["byteLength", "byteStride", "target"] {
+            assert_eq!(v[key], q[key], "view {k}: {key}");
+        }
+    }
+    assert!(fallback_end <= fallback["byteLength"].as_u64().unwrap());
+    assert!(encoded >= 6, "only {encoded} views encoded");
+    for m in ["ATTRIBUTES", "TRIANGLES"] {
+        assert!(modes.contains(m), "no {m} view: {modes:?}");
+    }
+    // everything else is the quantized file's
+    for key in [
+        "bufferViews",
+        "buffers",
+        "extensionsUsed",
+        "extensionsRequired",
+        "asset",
+    ] {
+        mj.as_object_mut().unwrap().remove(key);
+    }
+    let mut qj2 = qj.clone();
+    for key in [
+        "bufferViews",
+        "buffers",
+        "extensionsUsed",
+        "extensionsRequired",
+        "asset",
+    ] {
+        qj2.as_object_mut().unwrap().remove(key);
+    }
+    assert!(
+        mj == qj2,
+        "meshopt's document differs from quantize's beyond its views"
+    );
+    let size = |p: &Path| std::fs::metadata(p).unwrap().len();
+    let (fs, qs, ms) = (size(&float), size(&quant), size(&mopt));
+    assert!(
+        ms < qs && qs < fs,
+        "float {fs} B, quantize {qs} B, meshopt {ms} B"
+    );
+    if let Some(v) = common::tools::require_validator() {
+        v.validate(&mopt).assert_clean("mopt.glb");
+    }
+    if let Some(three) = common::tools::require_threejs() {
+        threejs_sees_the_quantized_geometry(&three, &qj, [&float, &quant, &mopt]);
+    }
+}
+
+/// In three.js (with its MeshoptDecoder), the meshopt file holds the quantized file's vertices,
+/// UVs, morph deltas and node transforms bit for bit, its triangles up to a rotation of their
+/// corners, the float file's vertices within half a quantization step, and it plays like the
+/// others.
+/// `quant_json` is the quantized file's JSON (its nodes' translation and scale).
+fn threejs_sees_the_quantized_geometry(
+    three: &common::tools::ThreeJs,
+    quant_json: &Value,
+    files: [&Path; 3],
+) {
+    let files: Vec<common::tools::ThreeJsFile> = files
+        .iter()
+        .map(|p| common::tools::ThreeJsFile {
+            path: p.to_path_buf(),
+            fps: 12.0,
+            frames: 6,
+        })
+        .collect();
+    let r = three.probe_geometry(&files);
+    let (f, q, m) = (&r.files[0], &r.files[1], &r.files[2]);
+    assert_eq!(m.geometry.len(), q.geometry.len());
+    assert!(m.geometry.len() >= 3, "{:?}", m.geometry.keys());
+    for (name, mg) in &m.geometry {
+        let qg = &q.geometry[name];
+        assert!(
+            mg.position == qg.position && mg.uv == qg.uv && mg.morph == qg.morph,
+            "three.js {name}: meshopt's vertices differ from quantize's"
+        );
+        assert_eq!(mg.matrix, qg.matrix, "three.js {name}: node transform");
+        assert_eq!(
+            canonical_triangles(&mg.index),
+            canonical_triangles(&qg.index),
+            "three.js {name}: triangles"
+        );
+        // positions against the float file's (a float node has no transform): within half a
+        // step of the quantized node's scale
+        let fg = &f.geometry[name];
+        let (qnode, _) = node(quant_json, name);
+        let t: Vec<f64> = serde_json::from_value(qnode["translation"].clone()).unwrap();
+        // (a flipbook node hidden at t = 0 has scale 0: the step is in its extras)
+        let step = qnode["extras"]["slidecast"]["quantization"]["position_step"]
+            .as_f64()
+            .unwrap();
+        let s = step * 32767.0;
+        assert_eq!(fg.position.len(), mg.position.len(), "{name}");
+        for (v, (a, b)) in mg.position.chunks(3).zip(fg.position.chunks(3)).enumerate() {
+            for c in 0..3 {
+                let world = t[c] + s * a[c];
+                let want = b[c];
+                assert!(
+                    (world - want).abs() <= 0.51 * step + 1e-6 * want.abs(),
+                    "three.js {name} vertex {v}: {world} vs {want} (step {step})"
+                );
+            }
+        }
+    }
+    assert_eq!(m.frames.len(), 6);
+    for (i, (mf, qf)) in m.frames.iter().zip(&q.frames).enumerate() {
+        assert_eq!(mf.visible, qf.visible, "three.js frame {i}");
+        let (a, b) = (
+            &mf.morph["projection:l1:sheet"],
+            &qf.morph["projection:l1:sheet"],
+        );
+        assert!(
+            a.target == i && a.error == b.error,
+            "three.js frame {i}: {a:?} vs {b:?}"
+        );
+    }
 }

@@ -194,6 +194,12 @@ pub enum Compression {
         /// The scene's `output.tolerance`, texels.
         tolerance: f64,
     },
+    /// [`Compression::Quantize`], then EXT_meshopt_compression's lossless codecs over the
+    /// vertex, index, morph and animation views (see [`gltf`]'s `meshopt` module).
+    Meshopt {
+        /// The scene's `output.tolerance`, texels.
+        tolerance: f64,
+    },
 }
 
 /// What quantizing measured for one mesh ([`Compression::Quantize`]).
@@ -228,7 +234,7 @@ pub struct WriteStats {
     pub encode_time: std::time::Duration,
     /// Time spent writing the files (temporary files, then renamed into place).
     pub write_time: std::time::Duration,
-    /// What quantizing measured, per mesh (empty unless [`Compression::Quantize`]).
+    /// What quantizing measured, per mesh (empty for [`Compression::None`]).
     pub quantized: Vec<QuantizedMesh>,
 }
 

@@ -85,17 +85,21 @@ pub enum Compress {
     /// `quantize`: KHR_mesh_quantization integers where the texture error stays within the
     /// tolerance (Blender 3.4 and three.js open it).
     Quantize,
+    /// `meshopt`: `quantize`, then EXT_meshopt_compression's lossless codecs (three.js with its
+    /// MeshoptDecoder opens it; Blender 3.4 does not).
+    Meshopt,
 }
 
 impl Compress {
     /// The values `compress` takes, as a scene file writes them.
-    pub const NAMES: [&'static str; 2] = ["none", "quantize"];
+    pub const NAMES: [&'static str; 3] = ["none", "quantize", "meshopt"];
 
     /// The value for its name in [`Compress::NAMES`].
     pub fn from_name(name: &str) -> Option<Compress> {
         match name {
             "none" => Some(Compress::None),
             "quantize" => Some(Compress::Quantize),
+            "meshopt" => Some(Compress::Meshopt),
             _ => None,
         }
     }

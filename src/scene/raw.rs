@@ -74,7 +74,8 @@ pub struct RawOutput {
     pub surfaces: Option<Spanned<bool>>,
     /// `lights`: whether to write the projectors' spot lights (`projector:<name>`).
     pub lights: Option<Spanned<bool>>,
-    /// `compress`: how vertex data is stored, `"none"` or `"quantize"` (KHR_mesh_quantization).
+    /// `compress`: how vertex data is stored, `"none"`, `"quantize"` (KHR_mesh_quantization) or
+    /// `"meshopt"` (quantize, then EXT_meshopt_compression).
     pub compress: Option<Spanned<String>>,
 }
 

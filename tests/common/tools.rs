@@ -525,6 +525,22 @@ pub struct ThreeJsFileReport {
     pub tracks: Vec<ThreeJsTrack>,
     pub duration: Option<f64>,
     pub frames: Vec<ThreeJsFrame>,
+    /// Each mesh's vertices by slidecast name ([`ThreeJs::probe_geometry`] only).
+    #[serde(default)]
+    pub geometry: std::collections::BTreeMap<String, ThreeJsGeometry>,
+}
+
+/// One mesh as three.js holds it after loading, before any seek.
+#[derive(Clone, Debug, Deserialize)]
+pub struct ThreeJsGeometry {
+    /// The world matrix, column-major.
+    pub matrix: Vec<f64>,
+    /// The attributes' values, flat (normalized integers read as floats).
+    pub position: Vec<f64>,
+    pub uv: Vec<f64>,
+    pub index: Vec<u32>,
+    /// Each morph target's position deltas, flat.
+    pub morph: Vec<Vec<f64>>,
 }
 
 /// What three.js made of every file, in order.
@@ -568,9 +584,18 @@ pub fn require_threejs() -> Option<ThreeJs> {
 impl ThreeJs {
     /// Loads every file in one page; panics with the driver's output when that fails.
     pub fn probe(&self, files: &[ThreeJsFile]) -> ThreeJsReport {
+        self.run_probe(files, false)
+    }
+
+    /// [`ThreeJs::probe`], with each mesh's vertices in [`ThreeJsFileReport::geometry`].
+    pub fn probe_geometry(&self, files: &[ThreeJsFile]) -> ThreeJsReport {
+        self.run_probe(files, true)
+    }
+
+    fn run_probe(&self, files: &[ThreeJsFile], geometry: bool) -> ThreeJsReport {
         let spec_dir = tempfile::tempdir().expect("a temporary folder");
         let spec = spec_dir.path().join("spec.json");
-        let text = serde_json::json!({ "files": files }).to_string();
+        let text = serde_json::json!({ "files": files, "geometry": geometry }).to_string();
         std::fs::write(&spec, text).expect("spec written");
         let mut cmd = Command::new(&self.node);
         cmd.arg(&self.script)

@@ -20,6 +20,9 @@ pub(super) struct Builder {
     shared: HashMap<(u8, Vec<u32>), Index<json::Accessor>>,
     /// The extensions the document uses, in the order `extensionsUsed` lists them.
     pub(super) extensions_used: Vec<String>,
+    /// The size of the placeholder buffer 1 that EXT_meshopt_compression's encoded views name
+    /// (see the `meshopt` module), when there is one.
+    pub(super) fallback_bytes: Option<usize>,
 }
 
 /// [`Builder::shared_floats`] kind of animation key times.
@@ -139,6 +142,7 @@ impl Builder {
             bin: Vec::new(),
             shared: HashMap::new(),
             extensions_used: Vec::new(),
+            fallback_bytes: None,
         }
     }
 

@@ -42,6 +42,7 @@ mod camera;
 mod lights;
 mod materials;
 mod meshes;
+mod meshopt;
 mod quantize;
 mod textures;
 
@@ -149,8 +150,7 @@ pub fn write_scene_with(
     let dir = path.parent().map(Path::to_path_buf).unwrap_or_default();
     let started = std::time::Instant::now();
     let built = build(scene, format, &stem)?;
-    let json_bytes =
-        serde_json::to_vec(&built.root).map_err(|e| ExportError::Internal(e.to_string()))?;
+    let json_bytes = meshopt::json_bytes(&built.root, built.meshopt.as_ref())?;
 
     let mut stats = built.stats;
     let encoded = std::time::Instant::now();
@@ -201,6 +201,8 @@ struct Built {
     /// `(file name, index into scene.images)` of the images written beside a `.gltf`.
     image_files: Vec<(String, usize)>,
     stats: WriteStats,
+    /// EXT_meshopt_compression's JSON (see the `meshopt` module), for [`Compression::Meshopt`].
+    meshopt: Option<meshopt::Patches>,
 }
 
 /// What kind of node a name belongs to, for the tracks.
@@ -262,6 +264,10 @@ fn build(scene: &ExportScene, format: Format, stem: &str) -> Result<Built, Expor
     let quantized = quantize_meshes(&mut b, scene, &prepared, &mut stats);
     let visibility = meshes::add_meshes(&mut b, &prepared, &quantized, &material_of, &mut node_of)?;
     animation::add_animation(&mut b, scene, &node_of, &visibility, &stats.skipped_meshes)?;
+    let meshopt = match scene.compression {
+        Compression::Meshopt { .. } => meshopt::compress(&mut b)?,
+        _ => None,
+    };
     let (root, bin, bin_file) = finish(b, scene, format, stem)?;
     Ok(Built {
         root,
@@ -269,10 +275,12 @@ fn build(scene: &ExportScene, format: Format, stem: &str) -> Result<Built, Expor
         bin_file,
         image_files,
         stats,
+        meshopt,
     })
 }
 
-/// Each prepared mesh's quantized data (when [`Compression::Quantize`] and its error allows) and
+/// Each prepared mesh's quantized data (when [`Compression::Quantize`] or
+/// [`Compression::Meshopt`] and its error allows) and
 /// what was measured, also recorded in `stats.quantized`; KHR_mesh_quantization is then used and
 /// required when any mesh is quantized.
 fn quantize_meshes(
@@ -281,8 +289,9 @@ fn quantize_meshes(
     prepared: &[meshes::Prepared<'_>],
     stats: &mut WriteStats,
 ) -> Vec<(Option<quantize::Quantized>, Option<super::QuantizedMesh>)> {
-    let Compression::Quantize { tolerance } = scene.compression else {
-        return prepared.iter().map(|_| (None, None)).collect();
+    let tolerance = match scene.compression {
+        Compression::Quantize { tolerance } | Compression::Meshopt { tolerance } => tolerance,
+        Compression::None => return prepared.iter().map(|_| (None, None)).collect(),
     };
     let out: Vec<_> = prepared
         .iter()
@@ -329,6 +338,7 @@ fn finish(
         mut root,
         mut bin,
         extensions_used,
+        fallback_bytes,
         ..
     } = b;
     files::pad4(&mut bin, 0);
@@ -341,6 +351,16 @@ fn finish(
                 Format::Glb => None,
                 Format::Gltf => Some(files::uri_encode(&bin_file)),
             },
+            extensions: None,
+            extras: None,
+        });
+    }
+    if let Some(n) = fallback_bytes {
+        // buffer 1, EXT_meshopt_compression's placeholder: no data (the `meshopt` module)
+        root.push(json::Buffer {
+            byte_length: USize64::from(n),
+            name: None,
+            uri: None,
             extensions: None,
             extras: None,
         });
