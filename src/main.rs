@@ -2,6 +2,12 @@
 //!
 //! Exit codes: 0 success, 1 internal failure (e.g. the output could not be written), 2 bad input
 //! (scene, image, mesh, flag).
+//!
+//! Streams: what a command reports as its result (bake's report or `--json`, render's `wrote`
+//! and diff figures, sweep's table and `wrote`, batch's summary) goes to stdout; errors,
+//! warnings and progress bars go to stderr.
+
+mod cli;
 
 use std::io::IsTerminal;
 use std::path::PathBuf;
@@ -12,8 +18,9 @@ use std::time::{Duration, Instant};
 use clap::{Parser, Subcommand};
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 
+use cli::report::{bake_lines, emit, report_json};
 use slidecast::progress::Progress;
-use slidecast::run::{BakeOptions, BakeReport, bake_scene_watched, load};
+use slidecast::run::{BakeOptions, bake_scene_watched, load};
 
 /// The bar appears only once a bake has run this long (short bakes print just their report).
 const BAR_DELAY: Duration = Duration::from_millis(400);
@@ -152,7 +159,8 @@ enum Command {
         /// `--set projector.0.intensity=100` (repeatable); a key the format lacks is an error.
         #[arg(long = "set", value_name = "KEY=VALUE")]
         sets: Vec<String>,
-        /// Print the report as one JSON object on stdout (see the README's schema).
+        /// Print the report as one JSON object on stdout, instead of the text report (see the
+        /// README's schema).
         #[arg(long)]
         json: bool,
         /// Output file (.glb or .gltf), instead of the scene's output.file.
@@ -170,7 +178,7 @@ enum Command {
         /// or meshopt (quantize, then EXT_meshopt_compression: three.js with its decoder).
         #[arg(long, value_name = "HOW", value_parser = slidecast::scene::Compress::NAMES)]
         compress: Option<String>,
-        /// Print nothing but errors.
+        /// Print nothing but errors (and the JSON with --json).
         #[arg(short, long)]
         quiet: bool,
     },
@@ -294,7 +302,7 @@ fn batch_command(
         }
     };
     if !quiet {
-        print!("{}", summary(&report));
+        emit(&[summary(&report).trim_end_matches('\n')]);
     }
     let failed = report.failed();
     if failed.is_empty() {
@@ -358,10 +366,8 @@ fn sweep_command(
         all_ways: !own_method_only,
         baselines,
     };
-    println!("{}", table_header());
-    let rows = sweep(&scene, &options, &scratch, |r| {
-        println!("{}", table_line(r))
-    });
+    emit(&[table_header()]);
+    let rows = sweep(&scene, &options, &scratch, |r| emit(&[table_line(r)]));
     let _ = std::fs::remove_dir_all(&scratch);
     let rows = match rows {
         Ok(r) => r,
@@ -378,7 +384,11 @@ fn sweep_command(
         eprintln!("error: {}: {e}", csv_path.display());
         return ExitCode::from(1);
     }
-    eprintln!("wrote {} and {}", svg_path.display(), csv_path.display());
+    emit(&[format!(
+        "wrote {} and {}",
+        svg_path.display(),
+        csv_path.display()
+    )]);
     ExitCode::SUCCESS
 }
 
@@ -460,7 +470,7 @@ fn render_command(
         return fail(e);
     }
     if let Some(d) = &rendered.diff {
-        println!(
+        emit(&[format!(
             "texture error max {:.4} / p99 {:.4} texels over {} pixels ({} on silhouettes, measured along the normal; tolerance {}); {} pixels see different items; {} silhouette pixels unresolved (ray difference up to {:.3} texels)",
             d.max,
             d.p99,
@@ -470,91 +480,18 @@ fn render_command(
             d.mismatched,
             d.unresolved,
             d.unresolved_max
-        );
+        )]);
     }
     if !quiet {
-        eprintln!(
+        emit(&[format!(
             "wrote {} ({width}x{height}, frame {frame}; bake {:.3} s, raster {:.3} s, reference {:.3} s)",
             file.display(),
             rendered.bake_seconds,
             rendered.raster_seconds,
             rendered.reference_seconds
-        );
+        )]);
     }
     ExitCode::SUCCESS
-}
-
-fn print_report(report: &BakeReport) {
-    for item in &report.items {
-        if let Some(t) = &item.texture {
-            let s = &t.stats;
-            eprintln!(
-                "{}: {} texels ({} on the charts, {} lit, {} margin), {} shadow rays, {:.2} s; at most {:.2} slide texels per texel where lit (size {} x {} would make it 1); wrote {}",
-                item.node,
-                s.texels,
-                s.chart_texels,
-                s.lit_texels,
-                s.margin_texels,
-                s.shadow_rays,
-                s.time.as_secs_f64(),
-                s.slide_texels_per_texel,
-                s.size_for_one[0],
-                s.size_for_one[1],
-                t.png.display()
-            );
-            continue;
-        }
-        let s = &item.stats;
-        let verdict = if s.error_max <= item.tolerance {
-            "within"
-        } else {
-            "ABOVE"
-        };
-        let clip = if item.frames > 1 {
-            format!(" over {} frames as {}", item.frames, item.encoding.name())
-        } else {
-            String::new()
-        };
-        eprintln!(
-            "{}{clip}: {} method, {} triangles, texture error max {:.3} / p99 {:.3} texels ({verdict} tolerance {}), {} refinement rounds, {} rays ({} missed){}{}",
-            item.node,
-            s.method,
-            s.triangles,
-            s.error_max,
-            s.error_p99,
-            item.tolerance,
-            s.rounds,
-            s.rays,
-            s.missed_rays,
-            match s.stop_reason() {
-                Some(why) => format!(", {} triangles unconverged ({why})", s.unconverged),
-                None => String::new(),
-            },
-            if s.error_fallbacks > 0 {
-                format!(", {} error samples fell back", s.error_fallbacks)
-            } else {
-                String::new()
-            },
-        );
-        if item.node.starts_with("illusion:") {
-            eprintln!(
-                "{}: {} triangles fell back (no P3P solution)",
-                item.node, s.p3p_fallbacks
-            );
-        }
-    }
-    print_quantized(&report.quantized);
-    let t = &report.timings;
-    eprintln!(
-        "wrote {} ({} bytes) in {:.2} s: pose {:.2} s, compute {:.2} s, encode {:.2} s, write {:.2} s",
-        report.file.display(),
-        report.bytes,
-        t.total().as_secs_f64(),
-        t.pose.as_secs_f64(),
-        t.compute.as_secs_f64(),
-        t.encode.as_secs_f64(),
-        t.write.as_secs_f64()
-    );
 }
 
 /// The scene `bake` reads: a file, stdin (`-`) or the demo (`None`), with the `--set`
@@ -588,62 +525,6 @@ fn load_input(
     };
     let text = apply_overrides(&text, sets).map_err(|e| e.to_string())?;
     parse_scene(&text, &path, &base).map_err(|e| e.to_string())
-}
-
-/// `bake --json`: the report as one JSON object (schema in the README).
-fn report_json(report: &BakeReport) -> serde_json::Value {
-    let items: Vec<serde_json::Value> = report
-        .items
-        .iter()
-        .map(|i| {
-            let s = &i.stats;
-            serde_json::json!({
-                "node": i.node,
-                "kind": i.node.split(':').next().unwrap_or(""),
-                "method": s.method,
-                "encoding": i.encoding.name(),
-                "frames": i.frames,
-                "triangles": s.triangles,
-                "error_texels": {"max": s.error_max, "p99": s.error_p99},
-                "tolerance": i.tolerance,
-                "within_tolerance": s.error_max <= i.tolerance,
-            })
-        })
-        .collect();
-    let t = &report.timings;
-    serde_json::json!({
-        "output": report.file.display().to_string(),
-        "bytes": report.bytes,
-        "time_s": {
-            "total": t.total().as_secs_f64(),
-            "pose": t.pose.as_secs_f64(),
-            "compute": t.compute.as_secs_f64(),
-            "encode": t.encode.as_secs_f64(),
-            "write": t.write.as_secs_f64(),
-        },
-        "items": items,
-    })
-}
-
-/// One line per quantized (or, its error too large, unquantized) textured mesh: the texture
-/// error re-measured after quantizing.
-fn print_quantized(meshes: &[slidecast::export::QuantizedMesh]) {
-    for q in meshes {
-        let (Some(added), Some(error)) = (q.added_error_texels, q.error_texels) else {
-            continue;
-        };
-        let what = if q.quantized {
-            "quantized"
-        } else {
-            "kept f32 (quantized, it would pass the tolerance)"
-        };
-        eprintln!(
-            "{}: {what}: position step {:.3} mm, UVs {}; texture error after quantizing max {error:.3} texels (+{added:.4})",
-            q.mesh,
-            q.position_step * 1e3,
-            if q.uv_quantized { "16-bit" } else { "f32" },
-        );
-    }
 }
 
 /// On SIGINT or SIGTERM: remove the temporaries being written (an existing output stays as it
@@ -749,11 +630,11 @@ fn main() -> ExitCode {
             bar.finish();
             match result {
                 Ok(report) => {
-                    if !quiet {
-                        print_report(&report);
-                    }
+                    // stdout holds the JSON alone, or the text report
                     if json {
-                        println!("{}", report_json(&report));
+                        emit(&[report_json(&report).to_string()]);
+                    } else if !quiet {
+                        emit(&bake_lines(&report));
                     }
                     ExitCode::SUCCESS
                 }

@@ -178,21 +178,20 @@ fn the_built_in_demo_bakes_to_out_demo_glb() {
         "{}",
         String::from_utf8_lossy(&out.stderr)
     );
-    let stderr = String::from_utf8_lossy(&out.stderr);
+    // the report is on stdout
+    let stdout = String::from_utf8_lossy(&out.stdout);
     assert!(
-        stderr.contains("projection:lamp:sheet") && stderr.contains("texture error max"),
-        "{stderr}"
+        stdout.contains("projection:lamp:sheet") && stdout.contains("texture error max"),
+        "{stdout}"
     );
     // the thesis's animated scene: one triangulation for all frames, written as morph targets
     assert!(
-        stderr.contains("projection:lamp:sheet over 120 frames as morph targets"),
-        "{stderr}"
+        stdout.contains("projection:lamp:sheet over 120 frames as morph targets"),
+        "{stdout}"
     );
-    // no progress bar drawing when stderr is not a terminal
-    assert!(
-        !stderr.contains('\r') && !stderr.contains('\u{1b}'),
-        "{stderr:?}"
-    );
+    // no progress bar drawing when stderr is not a terminal: nothing at all there
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(stderr.is_empty(), "{stderr:?}");
     let file = dir.path().join("out").join("demo.glb");
     let projections = check_readback(&file, 0.5);
     external_checks(&file, &projections);

@@ -39,6 +39,7 @@ const LAYERS: &[(&str, u32)] = &[
     ("batch", 7),
     ("lib", 8),
     ("main", 8),
+    ("cli", 8),
 ];
 
 fn layer_of(module: &str) -> Option<u32> {

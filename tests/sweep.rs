@@ -80,7 +80,11 @@ fn binary_prints_the_table_and_writes_svg_and_csv_next_to_the_output() {
         String::from_utf8_lossy(&out.stderr)
     );
     let lines: Vec<&str> = stdout.lines().collect();
-    assert_eq!(lines.len(), 3, "header and two rows: {stdout}");
+    assert_eq!(lines.len(), 4, "header, two rows and `wrote`: {stdout}");
+    assert!(
+        lines[3].starts_with("wrote ") && lines[3].contains("sheet.sweep.svg"),
+        "{stdout}"
+    );
     assert!(lines[0].contains("time ms") && lines[0].contains("max texel"));
     assert!(lines[1].contains("projection:lamp:sheet") && lines[1].contains("slide/robust"));
     let svg = std::fs::read_to_string(dir.path().join("out/sheet.sweep.svg")).unwrap();

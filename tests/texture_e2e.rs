@@ -28,10 +28,10 @@ fn the_texture_node_is_the_user_s_mesh_as_it_came() {
         "{}",
         String::from_utf8_lossy(&out.stderr)
     );
-    let stderr = String::from_utf8_lossy(&out.stderr);
+    let stdout = String::from_utf8_lossy(&out.stdout);
     assert!(
-        stderr.contains("texture:screen:") && stderr.contains("slide texels per texel"),
-        "{stderr}"
+        stdout.contains("texture:screen:") && stdout.contains("slide texels per texel"),
+        "{stdout}"
     );
     // the PNG beside the glTF, the same bytes as the embedded image
     let png = std::fs::read(dir.join("out/t.screen.png")).unwrap();
