@@ -254,6 +254,59 @@ enum Command {
         #[arg(short, long)]
         quiet: bool,
     },
+    /// Print a shell completion script on stdout, made from these flags (e.g. `slidecast
+    /// completions bash > ~/.local/share/bash-completion/completions/slidecast`).
+    Completions {
+        /// The shell.
+        shell: clap_complete::Shell,
+    },
+    /// Write the man pages made from these flags: slidecast.1 and one per subcommand
+    /// (slidecast-bake.1, ...) into DIR with -o, else slidecast.1 on stdout.
+    Man {
+        /// The folder to write the pages into (created if missing).
+        #[arg(short, long, value_name = "DIR")]
+        output: Option<PathBuf>,
+    },
+}
+
+/// `completions` and `man` (see [`cli::docs`]).
+fn docs_command(command: Command) -> ExitCode {
+    use clap::CommandFactory;
+    use std::io::Write;
+    let bytes = match command {
+        Command::Completions { shell } => cli::docs::completions(&mut Cli::command(), shell),
+        Command::Man { output } => {
+            let pages = match cli::docs::man_pages(Cli::command()) {
+                Ok(p) => p,
+                Err(e) => {
+                    eprintln!("error: rendering the man pages: {e}");
+                    return ExitCode::from(1);
+                }
+            };
+            match output {
+                None => pages
+                    .into_iter()
+                    .next()
+                    .map(|(_, roff)| roff)
+                    .unwrap_or_default(),
+                Some(dir) => match cli::docs::write_pages(&dir, &pages) {
+                    Ok(written) => {
+                        let names: Vec<String> =
+                            written.iter().map(|p| p.display().to_string()).collect();
+                        format!("wrote {}\n", names.join(", ")).into_bytes()
+                    }
+                    Err(e) => {
+                        eprintln!("error: {e}");
+                        return ExitCode::from(1);
+                    }
+                },
+            }
+        }
+        _ => return ExitCode::from(1),
+    };
+    let mut out = std::io::stdout().lock();
+    let _ = out.write_all(&bytes).and_then(|()| out.flush());
+    ExitCode::SUCCESS
 }
 
 fn batch_command(
@@ -558,6 +611,7 @@ fn main() -> ExitCode {
         slidecast::scene::budget::set_max_memory(bytes);
     }
     match cli.command {
+        c @ (Command::Completions { .. } | Command::Man { .. }) => docs_command(c),
         Command::Batch {
             scenes,
             output,
