@@ -278,6 +278,23 @@ pub fn run_batch(
     })
 }
 
+/// The error line of a failed scene: its message, which names the scene file itself when it
+/// is the scene's fault (`broken.toml:5: ...`), else the scene file and the message; `None` for
+/// a scene that did not fail.
+pub fn failure_line(outcome: &SceneOutcome) -> Option<String> {
+    let Err(f) = &outcome.result else { return None };
+    let scene = outcome.scene.display().to_string();
+    let named = f
+        .message
+        .strip_prefix(scene.as_str())
+        .is_some_and(|rest| rest.starts_with(':'));
+    Some(if named {
+        f.message.clone()
+    } else {
+        format!("{scene}: {}", f.message)
+    })
+}
+
 /// The summary table: one line per scene, then the totals.
 pub fn summary(report: &BatchReport) -> String {
     let width = report

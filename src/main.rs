@@ -362,8 +362,8 @@ fn batch_command(
         return ExitCode::SUCCESS;
     }
     for f in &failed {
-        if let Err(e) = &f.result {
-            eprintln!("error: {}: {}", f.scene.display(), e.message);
+        if let Some(line) = slidecast::batch::failure_line(f) {
+            eprintln!("error: {line}");
         }
     }
     eprintln!(
@@ -553,7 +553,8 @@ fn load_input(
     scene: Option<&std::path::Path>,
     sets: &[String],
 ) -> Result<slidecast::scene::Scene, String> {
-    use slidecast::scene::{DEMO_SCENE, overrides::apply_overrides, parse_scene};
+    use slidecast::scene::overrides::{OverrideError, apply_overrides};
+    use slidecast::scene::{DEMO_SCENE, parse_scene};
     use std::io::Read;
     let (text, path, base) = match scene {
         Some(p) if p.as_os_str() == "-" => {
@@ -576,7 +577,17 @@ fn load_input(
             PathBuf::from("."),
         ),
     };
-    let text = apply_overrides(&text, sets).map_err(|e| e.to_string())?;
+    let text = match apply_overrides(&text, sets) {
+        Ok(t) => t,
+        // not TOML: the checks say so as without --set, naming the file, line and column
+        Err(OverrideError::Text(e)) => {
+            return Err(match parse_scene(&text, &path, &base) {
+                Err(scene_error) => scene_error.to_string(),
+                Ok(_) => format!("{}: {e}", path.display()),
+            });
+        }
+        Err(e) => return Err(e.to_string()),
+    };
     parse_scene(&text, &path, &base).map_err(|e| e.to_string())
 }
 

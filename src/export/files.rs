@@ -172,9 +172,10 @@ impl Staging {
                     break (tmp, f);
                 }
                 Err(e) if e.kind() == std::io::ErrorKind::AlreadyExists => continue,
+                // named by the output the user asked for, not by the hidden temporary
                 Err(e) => {
                     return Err(ExportError::Io {
-                        path: tmp,
+                        path: dest.to_path_buf(),
                         source: e,
                     });
                 }
@@ -187,8 +188,8 @@ impl Staging {
             done: false,
             created: false,
         });
-        file.write_all(bytes).map_err(io_err(&tmp))?;
-        file.sync_all().map_err(io_err(&tmp))?;
+        file.write_all(bytes).map_err(io_err(dest))?;
+        file.sync_all().map_err(io_err(dest))?;
         Ok(())
     }
 
