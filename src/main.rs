@@ -487,8 +487,30 @@ fn print_report(report: &BakeReport) {
     for item in &report.items {
         if let Some(t) = &item.texture {
             let s = &t.stats;
+            let clip = if item.frames > 1 {
+                format!(
+                    " over {} frames as {} ({} baked, {} reused with unchanged inputs, {} baked to an earlier frame's image)",
+                    item.frames,
+                    item.encoding.name(),
+                    t.frames_baked,
+                    t.frames_reused,
+                    t.frames_identical
+                )
+            } else {
+                String::new()
+            };
+            let wrote = match &t.pngs[..] {
+                [(one, _)] => one.display().to_string(),
+                [(first, _), .., (last, _)] => format!(
+                    "{} PNGs {} .. {}",
+                    t.pngs.len(),
+                    first.display(),
+                    last.display()
+                ),
+                [] => "no PNG".into(),
+            };
             eprintln!(
-                "{}: {} texels ({} on the charts, {} lit, {} margin), {} shadow rays, {:.2} s; at most {:.2} slide texels per texel where lit (size {} x {} would make it 1); wrote {}",
+                "{}{clip}: {} texels ({} on the charts, {} lit, {} margin), {} shadow rays, {:.2} s; at most {:.2} slide texels per texel where lit (size {} x {} would make it 1); wrote {wrote}",
                 item.node,
                 s.texels,
                 s.chart_texels,
@@ -499,7 +521,6 @@ fn print_report(report: &BakeReport) {
                 s.slide_texels_per_texel,
                 s.size_for_one[0],
                 s.size_for_one[1],
-                t.png.display()
             );
             continue;
         }
@@ -596,7 +617,7 @@ fn report_json(report: &BakeReport) -> serde_json::Value {
         .iter()
         .map(|i| {
             let s = &i.stats;
-            serde_json::json!({
+            let mut item = serde_json::json!({
                 "node": i.node,
                 "kind": i.node.split(':').next().unwrap_or(""),
                 "method": s.method,
@@ -606,7 +627,16 @@ fn report_json(report: &BakeReport) -> serde_json::Value {
                 "error_texels": {"max": s.error_max, "p99": s.error_p99},
                 "tolerance": i.tolerance,
                 "within_tolerance": s.error_max <= i.tolerance,
-            })
+            });
+            if let Some(t) = &i.texture {
+                item["texture"] = serde_json::json!({
+                    "pngs": t.pngs.iter().map(|(p, _)| p.display().to_string()).collect::<Vec<_>>(),
+                    "frames_baked": t.frames_baked,
+                    "frames_reused": t.frames_reused,
+                    "frames_identical": t.frames_identical,
+                });
+            }
+            item
         })
         .collect();
     let t = &report.timings;

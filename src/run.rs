@@ -102,15 +102,24 @@ pub struct ItemReport {
     pub texture: Option<TextureReport>,
 }
 
-/// What a `[[texture]]` item measured and where its PNG went.
+/// What a `[[texture]]` item measured and where its PNGs went.
 #[derive(Clone, Debug)]
 pub struct TextureReport {
-    /// What the texture bake counted and measured.
+    /// What the texture bake counted and measured: the first bake's counts, the shadow rays and
+    /// times of every bake added up, the largest slide texels per texel of any bake.
     pub stats: crate::bake::texture::TextureStats,
-    /// Where the PNG is written, beside the glTF (or the table's `file`).
-    pub png: PathBuf,
-    /// The baked image's index in the document's images.
-    pub image: usize,
+    /// The PNGs written, beside the glTF (or at the table's `file`), with the index of the image
+    /// each holds in the document's images: one for a still texture, one per frame (the PNG
+    /// sequence, [`texture_png_path`]) for a texture that moves.
+    pub pngs: Vec<(PathBuf, usize)>,
+    /// Frames whose texture was baked.
+    pub frames_baked: usize,
+    /// Frames that took the previous frame's image without a bake: their texture inputs (the
+    /// surface's pose, the lamps, slides and brightness) equal the previous frame's.
+    pub frames_reused: usize,
+    /// Of the baked frames, those whose image came out byte for byte an earlier frame's (the
+    /// document holds that image once).
+    pub frames_identical: usize,
 }
 
 /// What a bake wrote and measured.
@@ -220,16 +229,12 @@ pub fn bake_scene_watched(
             tolerance: scene.output.tolerance,
         },
     };
+    for t in items.iter().filter_map(|i| i.texture.as_ref()) {
+        export.side_files.extend(t.pngs.iter().cloned());
+    }
     let stats = write_scene(&file, &export)?;
     timings.encode += stats.encode_time;
     timings.write = stats.write_time;
-    let written = Instant::now();
-    let mut pngs = crate::export::files::Staging::new();
-    for t in items.iter().filter_map(|i| i.texture.as_ref()) {
-        pngs.stage(&t.png, &export.images[t.image].encoded)?;
-    }
-    pngs.commit()?;
-    timings.write += written.elapsed();
     Ok(BakeReport {
         file,
         bytes: stats.bytes,
@@ -780,7 +785,6 @@ pub fn build_export_for(scene: &Scene, options: &BakeOptions) -> Result<ExportSc
 /// Every frame's pose, after checking that every expression is finite at every frame (that no
 /// two items share a node is checked when the scene is loaded, [`Scene::check_unique_nodes`]).
 fn checked_poses(scene: &Scene) -> Result<Vec<Pose>, BakeError> {
-    scene.check_still_textures()?;
     scene.check_frames()?;
     Ok((0..scene.output.frames)
         .into_par_iter()

@@ -180,6 +180,10 @@ pub struct ExportScene {
     pub generator_extras: Option<serde_json::Value>,
     /// How vertex data is stored.
     pub compression: Compression,
+    /// Images also written as files of their own, `(path, index into images)` (a `[[texture]]`'s
+    /// PNG, or its PNG sequence, beside the glTF): staged with the glTF's own files and renamed
+    /// before the main file in one all-or-nothing commit ([`files::Staging`]).
+    pub side_files: Vec<(PathBuf, usize)>,
 }
 
 /// How vertex data is stored (`[output] compress`).

@@ -20,13 +20,14 @@ use crate::bake::texture::layout::{Grid, Layout, MeshLayout, ParamLayout, UvTria
 use crate::bake::texture::sample::TexProjector;
 use crate::bake::texture::{BakedTexture, TextureInput, TextureStats, bake_texture};
 use crate::export::ExportScene;
-use crate::export::encode::encode_item;
+use crate::export::encode::encode_material_flipbook;
 use crate::export::{ExportImage, ExportMaterial, ExportMesh};
+use crate::geom::Similarity;
 use crate::progress::Progress;
 use crate::scene::image::encode_png;
 use crate::scene::item::Item;
-use crate::scene::pose::Pose;
-use crate::scene::{Scene, SurfaceKind, TextureBase, TextureDef};
+use crate::scene::pose::{Pose, ProjectorPose};
+use crate::scene::{Scalar, Scene, SurfaceKind, TextureBase, TextureDef};
 use crate::surface::{PosedSurface, SurfaceParam};
 
 /// The decoded pictures a texture bake reads: each projection's slide, as a mip chain.
@@ -180,26 +181,121 @@ pub fn texture_input<'a>(
     }
 }
 
-/// Where texture `i`'s PNG goes: its `file`, or `<output stem>.<surface>.png` beside `output`.
-pub fn texture_png_path(scene: &Scene, i: usize, output: &Path) -> PathBuf {
+/// Where texture `i`'s PNG goes: its `file`, or `<output stem>.<surface>.png` beside `output`;
+/// with `frame` (a texture that moves), that path with the frame number before `.png`, zero
+/// padded to four digits: `<output stem>.<surface>.0007.png`, `<file stem>.0007.png` (frame `i`
+/// of the clip, `t = i / fps`, as Blender's image-sequence texture numbers it).
+pub fn texture_png_path(scene: &Scene, i: usize, output: &Path, frame: Option<u32>) -> PathBuf {
     let def = &scene.textures[i];
-    if let Some(f) = &def.file {
-        return f.clone();
+    let still = match &def.file {
+        Some(f) => f.clone(),
+        None => {
+            let stem = output
+                .file_stem()
+                .map_or("scene".into(), |s| s.to_string_lossy().into_owned());
+            let name = crate::export::files::sanitize(&scene.surfaces[def.surface].name);
+            output.with_file_name(format!("{stem}.{name}.png"))
+        }
+    };
+    match frame {
+        None => still,
+        Some(f) => {
+            let stem = still
+                .file_stem()
+                .map_or("texture".into(), |s| s.to_string_lossy().into_owned());
+            let ext = still
+                .extension()
+                .map_or("png".into(), |e| e.to_string_lossy().into_owned());
+            still.with_file_name(format!("{stem}.{f:04}.{ext}"))
+        }
     }
-    let stem = output
-        .file_stem()
-        .map_or("scene".into(), |s| s.to_string_lossy().into_owned());
-    let name = crate::export::files::sanitize(&scene.surfaces[def.surface].name);
-    output.with_file_name(format!("{stem}.{name}.png"))
+}
+
+/// What texture `i` reads at `pose` that may change from frame to frame: the surface's placement
+/// and shape values (or `t` itself for a graph or parametric surface whose expressions use
+/// it), each projection's lamp, slide frame and brightness. Two frames with equal keys bake to
+/// the same image. Values are compared bit for bit.
+#[derive(Debug, PartialEq)]
+struct FrameKey {
+    placement: Similarity,
+    shape: Vec<u64>,
+    projectors: Vec<(ProjectorPose, u64)>,
+}
+
+fn frame_key(scene: &Scene, pose: &Pose, i: usize) -> FrameKey {
+    let def = &scene.textures[i];
+    let t = pose.t;
+    let mut shape = Vec::new();
+    let mut put = |s: &Scalar| shape.push(s.expr.eval(&[t]).to_bits());
+    match &scene.surfaces[def.surface].kind {
+        SurfaceKind::Graph { z, .. } => {
+            if z.depends_on(2) {
+                shape.push(t.to_bits());
+            }
+        }
+        SurfaceKind::Parametric { xyz, .. } => {
+            if xyz.iter().any(|e| e.depends_on(2)) {
+                shape.push(t.to_bits());
+            }
+        }
+        SurfaceKind::Sphere { center, radius } => {
+            center.xyz.iter().chain([radius]).for_each(&mut put);
+        }
+        SurfaceKind::Torus {
+            center,
+            axis,
+            major,
+            minor,
+        } => {
+            center
+                .xyz
+                .iter()
+                .chain(&axis.xyz)
+                .chain([major, minor])
+                .for_each(&mut put);
+        }
+        SurfaceKind::Plane {
+            center,
+            normal,
+            size,
+        } => center
+            .xyz
+            .iter()
+            .chain(&normal.xyz)
+            .chain(size)
+            .for_each(&mut put),
+        SurfaceKind::Box { center, size } => center.xyz.iter().chain(size).for_each(&mut put),
+        SurfaceKind::Quartic { cx, cy, d, .. } => cx.iter().chain(cy).chain([d]).for_each(&mut put),
+        SurfaceKind::Mesh { .. } => {}
+    }
+    let projectors = def
+        .projections
+        .iter()
+        .map(|&p| {
+            let proj = &scene.projections[p];
+            (
+                pose.projectors[proj.projector],
+                proj.brightness.expr.eval(&[t]).to_bits(),
+            )
+        })
+        .collect();
+    FrameKey {
+        placement: pose.surfaces[def.surface].transform,
+        shape,
+        projectors,
+    }
 }
 
 /// The node `texture:<surface>` at `pose`, showing `images[image]`.
+/// `counts`: frames baked, reused (the previous frame's inputs) and baked to an earlier frame's
+/// image, for the extras.
 pub fn texture_mesh(
     scene: &Scene,
     pose: &Pose,
     i: usize,
     image: usize,
     stats: &TextureStats,
+    counts: (usize, usize, usize),
 ) -> ExportMesh {
     let def = &scene.textures[i];
     let surface = &pose.surfaces[def.surface];
@@ -253,6 +349,9 @@ pub fn texture_mesh(
         "shadow_rays": stats.shadow_rays,
         "slide_texels_per_texel": stats.slide_texels_per_texel,
         "size_for_one": stats.size_for_one,
+        "frames_baked": counts.0,
+        "frames_reused": counts.1,
+        "frames_identical": counts.2,
     }});
     ExportMesh {
         name: node,
@@ -268,11 +367,22 @@ pub fn texture_mesh(
     }
 }
 
-/// The baked image as the glTF's image (PNG bytes) for texture `i`.
-pub fn texture_image(scene: &Scene, i: usize, png: Vec<u8>, baked: &BakedTexture) -> ExportImage {
+/// The baked image as the glTF's image (PNG bytes) for texture `i`, named `texture:<surface>`
+/// (a still) or `texture:<surface>/<frame>` (frame `frame` of a texture that moves).
+pub fn texture_image(
+    scene: &Scene,
+    i: usize,
+    frame: Option<u32>,
+    png: Vec<u8>,
+    baked: &BakedTexture,
+) -> ExportImage {
     let def = &scene.textures[i];
+    let name = format!("texture:{}", scene.surfaces[def.surface].name);
     ExportImage {
-        name: format!("texture:{}", scene.surfaces[def.surface].name),
+        name: match frame {
+            Some(f) => format!("{name}/{f}"),
+            None => name,
+        },
         encoded: png,
         mime: crate::scene::image::MIME_PNG,
         width: baked.rgba.width(),
@@ -293,8 +403,30 @@ pub fn bake_texture_at(
     bake_texture(&input)
 }
 
-/// Bakes texture `i` (at the first pose: the scene check refuses moving textures) and adds its
-/// image and node to `export`; `file` is the glTF's path, beside which the PNG goes.
+/// The stats of a clip's bakes: counts, shadow rays and times added up over the baked frames,
+/// the largest slide texels per texel (and the size that brings it to 1) of any of them.
+fn add_stats(sum: &mut TextureStats, s: &TextureStats) {
+    sum.texels += s.texels;
+    sum.chart_texels += s.chart_texels;
+    sum.lit_texels += s.lit_texels;
+    sum.margin_texels += s.margin_texels;
+    sum.shadow_rays += s.shadow_rays;
+    sum.supersampled_texels += s.supersampled_texels;
+    sum.time += s.time;
+    sum.slide_texels_per_texel = sum.slide_texels_per_texel.max(s.slide_texels_per_texel);
+    for k in 0..2 {
+        sum.size_for_one[k] = sum.size_for_one[k].max(s.size_for_one[k]);
+    }
+}
+
+/// Bakes texture `i` at each frame it needs and adds its images and nodes to `export`; `file`
+/// is the glTF's path, beside which the PNGs go. A texture whose inputs do not move is baked
+/// once, at the first pose. One that moves is baked frame by frame, one frame's working
+/// texels at a time, except where a frame reads what the previous one read ([`FrameKey`]: it
+/// takes that frame's image); a baked image equal byte for byte to an earlier frame's is held
+/// once. Its nodes are a flipbook of one node per run of frames showing one image, over the
+/// surface's own encoding (one mesh, or POSITION morph targets when the surface moves)
+/// ([`encode_material_flipbook`]), and its PNGs a sequence, one file per frame.
 pub(super) fn add_texture(
     export: &mut ExportScene,
     scene: &Scene,
@@ -306,33 +438,91 @@ pub(super) fn add_texture(
 ) -> ItemReport {
     let item = Item::texture(scene, i);
     let node = item.node_name().to_owned();
-    progress.item(&node, 1);
-    let pose = &poses[0];
-    let baked = bake_texture_at(scene, pose, i, options, progress);
-    // PNG encoding fails only for an empty picture, which a checked size rules out; an empty
-    // result is refused by the writer as an internal failure.
-    let png = encode_png(&baked.rgba).unwrap_or_default();
-    let image = export.images.len();
-    export.images.push(texture_image(scene, i, png, &baked));
-    let mesh = texture_mesh(scene, pose, i, image, &baked.stats);
-    let stats = BakeStats {
-        method: "texture",
-        triangles: mesh.triangles.len(),
-        ..BakeStats::default()
+    let which: &[Pose] = if item.moves() { poses } else { &poses[..1] };
+    progress.item(&node, which.len());
+    let images = texture_images(scene, i);
+    let first_image = export.images.len();
+    let mut frame_images: Vec<usize> = Vec::with_capacity(which.len());
+    let mut stats = TextureStats::default();
+    let (mut baked_frames, mut identical) = (0, 0);
+    let mut last: Option<FrameKey> = None;
+    for pose in which {
+        let key = frame_key(scene, pose, i);
+        if let (Some(k), Some(&image)) = (&last, frame_images.last()) {
+            if *k == key {
+                frame_images.push(image);
+                continue;
+            }
+        }
+        let input = texture_input(scene, pose, i, &images, options, progress);
+        let baked = bake_texture(&input);
+        drop(input);
+        baked_frames += 1;
+        add_stats(&mut stats, &baked.stats);
+        // PNG encoding fails only for an empty picture, which a checked size rules out; an
+        // empty result is refused by the writer as an internal failure.
+        let png = encode_png(&baked.rgba).unwrap_or_default();
+        let image =
+            match (first_image..export.images.len()).find(|&k| export.images[k].encoded == png) {
+                Some(k) => {
+                    identical += 1;
+                    k
+                }
+                None => {
+                    let frame = item.moves().then_some(pose.frame);
+                    export
+                        .images
+                        .push(texture_image(scene, i, frame, png, &baked));
+                    export.images.len() - 1
+                }
+            };
+        frame_images.push(image);
+        last = Some(key);
+    }
+    let reused = which.len() - baked_frames;
+    let geometry: &[Pose] = if scene.surfaces[scene.textures[i].surface].moves() {
+        which
+    } else {
+        &which[..1]
     };
-    let times: Vec<f64> = poses.iter().map(|p| p.t).collect();
-    let encoding = encode_item(export, &node, vec![mesh], &times[..1]);
+    let counts = (baked_frames, reused, identical);
+    let meshes: Vec<ExportMesh> = geometry
+        .iter()
+        .map(|p| texture_mesh(scene, p, i, frame_images[0], &stats, counts))
+        .collect();
+    let triangles = meshes[0].triangles.len();
+    let materials: Vec<ExportMaterial> = frame_images
+        .iter()
+        .map(|&image| ExportMaterial::Textured { image })
+        .collect();
+    let times: Vec<f64> = which.iter().map(|p| p.t).collect();
+    let encoding = encode_material_flipbook(export, &node, meshes, &materials, &times);
     progress.item_done();
+    let pngs = if item.moves() {
+        which
+            .iter()
+            .zip(&frame_images)
+            .map(|(p, &image)| (texture_png_path(scene, i, file, Some(p.frame)), image))
+            .collect()
+    } else {
+        vec![(texture_png_path(scene, i, file, None), frame_images[0])]
+    };
     ItemReport {
         node,
-        stats,
+        stats: BakeStats {
+            method: "texture",
+            triangles,
+            ..BakeStats::default()
+        },
         tolerance: scene.output.tolerance,
         encoding,
-        frames: 1,
+        frames: which.len(),
         texture: Some(TextureReport {
-            stats: baked.stats,
-            png: texture_png_path(scene, i, file),
-            image,
+            stats,
+            pngs,
+            frames_baked: baked_frames,
+            frames_reused: reused,
+            frames_identical: identical,
         }),
     }
 }

@@ -13,7 +13,9 @@
 //! - each baked item's starting mesh (its `resolution` grid, or the surface's tessellation for
 //!   `method = "surface"`), as written (`f64` positions, normals, UVs, colours and indices), once
 //!   per frame for an item that moves, once for a still;
-//! - each written untextured surface's tessellation likewise.
+//! - each written untextured surface's tessellation likewise;
+//! - each `[[texture]]`'s working texels, once (a texture that moves is baked one frame at a
+//!   time), and, for one that moves, every frame's PNG ([`PNG_TEXELS_PER_BYTE`], [`PNG_COPIES`]).
 //!
 //! What refinement adds is bounded by its own limits (`bake::refine::RefineLimits`: 24 rounds,
 //! 4 000 000 working triangles per item and frame; what is still above the tolerance then is
@@ -47,6 +49,14 @@ pub const TRIANGLE_BYTES: u64 = 12;
 /// Bytes of one mesh triangle in a pose's copy of the mesh: its indices and, counting each
 /// vertex once per two triangles, half of a position and a normal; at least.
 pub const MESH_TRIANGLE_BYTES: u64 = 12 + 24;
+
+/// A texture frame's PNG takes at least one byte per this many texels (the sample texture
+/// scenes' PNGs: 0.29 to 0.79 bytes per texel).
+pub const PNG_TEXELS_PER_BYTE: u64 = 4;
+
+/// A texture frame's PNG is held twice until the bake is written: as the document's image and
+/// in the written buffer.
+pub const PNG_COPIES: u64 = 2;
 
 /// The budget set by [`set_max_memory`]; 0 while none was set.
 static MAX_MEMORY: AtomicU64 = AtomicU64::new(0);
@@ -227,6 +237,20 @@ impl Scene {
                         what: format!("{}'s working texels", item.node_name()),
                         bytes: texels.saturating_mul(TEXTURE_BYTES_PER_TEXEL),
                     });
+                    if item.moves() && frames > 1 {
+                        parts.push(Part {
+                            key: "output.frames".into(),
+                            line: self.output.frames_line,
+                            what: format!(
+                                "{}'s {frames} frames of {}x{} texels as PNG",
+                                item.node_name(),
+                                t.size[0],
+                                t.size[1]
+                            ),
+                            bytes: texels.saturating_mul(frames).saturating_mul(PNG_COPIES)
+                                / PNG_TEXELS_PER_BYTE,
+                        });
+                    }
                     (
                         format!("surface[{}].resolution", t.surface),
                         self.surfaces[t.surface].line,

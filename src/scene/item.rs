@@ -291,27 +291,6 @@ impl Scene {
         self.textures.iter().any(|t| t.surface == i)
     }
 
-    /// Bad input when a `[[texture]]` changes over the clip (its surface, a lamp, a slide or a
-    /// brightness depends on `t`): textures are baked as stills only.
-    pub fn check_still_textures(&self) -> Result<(), SceneError> {
-        match (0..self.textures.len())
-            .map(|i| Item::texture(self, i))
-            .find(Item::moves)
-        {
-            None => Ok(()),
-            Some(item) => Err(SceneError::Invalid {
-                path: self.path.clone(),
-                line: item.line,
-                key: item.key(),
-                message: format!(
-                    "{} changes over the clip (its surface, a lamp, a slide or a brightness \
-                     depends on t); a texture is baked as a still: keep what it reads constant",
-                    item.node
-                ),
-            }),
-        }
-    }
-
     /// Bad input when two items would be written as one node: the error names the later
     /// table's key and line and the earlier one's.
     pub fn check_unique_nodes(&self) -> Result<(), SceneError> {

@@ -3,7 +3,8 @@
 //! deltas from the base positions); [`add_meshes`] writes each prepared mesh as one mesh of one
 //! primitive and one node, and collects the visibility keys the animation will need.
 
-use std::collections::BTreeMap;
+use std::collections::{BTreeMap, HashMap};
+use std::hash::{Hash, Hasher};
 
 use glam::DVec3;
 use gltf_json as json;
@@ -215,7 +216,10 @@ fn morph_deltas(m: &ExportMesh, base: &[DVec3]) -> Result<Vec<Vec<[f32; 3]>>, Ex
 
 /// Writes every prepared mesh and its node (with the material `material_of` gives it, and
 /// `quantized[i]`'s data and node transform where there is one), records the nodes in `node_of`,
-/// and returns the visibility keys of those that have them.
+/// and returns the visibility keys of those that have them. A mesh whose vertex data (positions,
+/// normals, UVs, colours, indices, morph targets, quantization) equals an earlier one's is
+/// written as a glTF mesh of its own (its own material) over the earlier one's accessors: a
+/// texture flipbook's nodes differ only in their image.
 pub(super) fn add_meshes<'a>(
     b: &mut Builder,
     prepared: &[Prepared<'a>],
@@ -224,13 +228,27 @@ pub(super) fn add_meshes<'a>(
     node_of: &mut NodeMap<'a>,
 ) -> Result<Vec<VisibilityKeys<'a>>, ExportError> {
     let mut visibility: Vec<VisibilityKeys<'a>> = Vec::new();
-    for (p, (q, report)) in prepared.iter().zip(quantized) {
+    let mut written: HashMap<u64, Vec<(usize, Index<json::Mesh>)>> = HashMap::new();
+    for (k, (p, (q, report))) in prepared.iter().zip(quantized).enumerate() {
         let m = p.src;
         let material = material_of
             .iter()
             .find(|(mm, _)| *mm == m.material)
             .map(|(_, i)| *i);
-        let mesh_idx = add_mesh(b, p, q.as_ref(), material)?;
+        let key = vertex_hash(p, q.as_ref());
+        let earlier = written.get(&key).and_then(|c| {
+            c.iter().find(|(j, _)| {
+                same_vertices(&prepared[*j], p) && quantized[*j].0.as_ref() == q.as_ref()
+            })
+        });
+        let mesh_idx = match earlier {
+            Some(&(_, shared)) => share_mesh(b, shared, &m.name, material),
+            None => {
+                let idx = add_mesh(b, p, q.as_ref(), material)?;
+                written.entry(key).or_default().push((k, idx));
+                idx
+            }
+        };
         let keys = m.visibility.as_deref().filter(|k| !k.is_empty());
         let shown = q.as_ref().map_or(1.0, |q| q.scale);
         let scale = match keys {
@@ -256,6 +274,68 @@ pub(super) fn add_meshes<'a>(
         }
     }
     Ok(visibility)
+}
+
+/// A hash of what [`same_vertices`] and the quantization compare.
+fn vertex_hash(p: &Prepared<'_>, q: Option<&Quantized>) -> u64 {
+    let mut h = std::collections::hash_map::DefaultHasher::new();
+    let mut put = |v: &[f32]| {
+        h.write_usize(v.len());
+        v.iter().for_each(|x| h.write_u32(x.to_bits()));
+    };
+    put(p.positions.as_flattened());
+    put(p.normals.as_flattened());
+    put(p.uvs.as_deref().map_or(&[], <[_]>::as_flattened));
+    put(p.colors.as_deref().map_or(&[], <[_]>::as_flattened));
+    for d in &p.morph_deltas {
+        put(d.as_flattened());
+    }
+    p.triangles.hash(&mut h);
+    q.map(|q| q.scale.to_bits()).hash(&mut h);
+    h.finish()
+}
+
+/// Whether two prepared meshes write the same vertex data, bit for bit.
+fn same_vertices(a: &Prepared<'_>, b: &Prepared<'_>) -> bool {
+    let bits = |x: &[f32], y: &[f32]| {
+        x.len() == y.len() && x.iter().zip(y).all(|(p, q)| p.to_bits() == q.to_bits())
+    };
+    let opt = |x: Option<&[f32]>, y: Option<&[f32]>| match (x, y) {
+        (Some(x), Some(y)) => bits(x, y),
+        (None, None) => true,
+        _ => false,
+    };
+    bits(a.positions.as_flattened(), b.positions.as_flattened())
+        && bits(a.normals.as_flattened(), b.normals.as_flattened())
+        && opt(
+            a.uvs.as_deref().map(<[_]>::as_flattened),
+            b.uvs.as_deref().map(<[_]>::as_flattened),
+        )
+        && opt(
+            a.colors.as_deref().map(<[_]>::as_flattened),
+            b.colors.as_deref().map(<[_]>::as_flattened),
+        )
+        && a.triangles == b.triangles
+        && a.morph_deltas.len() == b.morph_deltas.len()
+        && a.morph_deltas
+            .iter()
+            .zip(&b.morph_deltas)
+            .all(|(x, y)| bits(x.as_flattened(), y.as_flattened()))
+}
+
+/// A glTF mesh named `name` with `material` over the accessors of mesh `shared`.
+fn share_mesh(
+    b: &mut Builder,
+    shared: Index<json::Mesh>,
+    name: &str,
+    material: Option<Index<json::Material>>,
+) -> Index<json::Mesh> {
+    let mut mesh = b.root.meshes[shared.value()].clone();
+    mesh.name = Some(name.to_owned());
+    for prim in &mut mesh.primitives {
+        prim.material = material;
+    }
+    b.root.push(mesh)
 }
 
 /// The node's extras: the mesh's own, with `slidecast.quantization` added when quantizing

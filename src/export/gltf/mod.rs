@@ -173,6 +173,19 @@ pub fn write_scene_with(
             json_bytes
         }
     };
+    for (p, image) in &scene.side_files {
+        let bytes = &scene
+            .images
+            .get(*image)
+            .ok_or_else(|| ExportError::NoSuchImage {
+                mesh: p.display().to_string(),
+                image: *image,
+                count: scene.images.len(),
+            })?
+            .encoded;
+        staging.stage(p, bytes)?;
+        aux.push((p.clone(), bytes.len() as u64));
+    }
     staging.stage(path, &main_bytes)?;
     let old = match format {
         Format::Glb => Vec::new(),

@@ -31,6 +31,7 @@ const Q16: f64 = 32767.0;
 const QU16: f64 = 65535.0;
 
 /// One mesh's quantized vertex data and the node transform that restores it.
+#[derive(PartialEq)]
 pub(super) struct Quantized {
     /// The node's translation `c` (glTF frame).
     pub(super) translation: [f32; 3],
