@@ -118,3 +118,110 @@ fn a_mesh_without_uvs_is_refused_naming_the_mesh_and_uv() {
     );
     assert!(!dir.join("out/t.glb").exists());
 }
+
+/// A lamp onto surface `surface` (its `[[surface]]` lines after the name) with a 128 x 64
+/// `[[texture]]`.
+fn analytic_scene(dir: &common::Dir, name: &str, surface: &str) -> std::path::PathBuf {
+    dir.write(
+        format!("{name}.toml"),
+        format!(
+            "[eye]\nposition = [15, -19, 10]\ntarget = [0, 0, 1]\n\
+             [[slide]]\nname = \"card\"\nsize = [4, 3]\ncenter = [0, -6.05, 5.5]\n\
+             [[projector]]\nname = \"lamp\"\nlight = [0, -11, 10]\nslide = \"card\"\n\
+             [[surface]]\nname = \"{name}\"\n{surface}\n\
+             [[projection]]\nprojector = \"lamp\"\nsurface = \"{name}\"\n\
+             [[texture]]\nsurface = \"{name}\"\nsize = [128, 64]\n"
+        ),
+    )
+}
+
+/// The sphere, torus and quartic bake into their own (u, v): the validator finds nothing, the
+/// node's UVs cover 0..1, the sphere's and torus's seam is two columns of vertices at the same
+/// points with u = 0 and u = 1, and no triangle's UVs wrap across it.
+#[test]
+fn a_sphere_torus_and_quartic_bake_into_their_angles_and_ranges() {
+    let dir = common::Dir::new();
+    let validator = common::tools::require_validator();
+    let cases = [
+        (
+            "ball",
+            "kind = \"sphere\"\ncenter = [0, -1, 1.5]\nradius = 2.2\nresolution = [48, 24]",
+            true,
+        ),
+        (
+            "ring",
+            "kind = \"torus\"\ncenter = [0, 0, 1]\naxis = [0, -1, 1]\nmajor = 2.5\nminor = 0.8\nresolution = [48, 24]",
+            true,
+        ),
+        (
+            "bowl",
+            "kind = \"quartic\"\ncx = [0.01, 0, -0.1, 0]\ncy = [0.01, 0, -0.1, 0]\nd = 1\nx = [-4, 4]\ny = [-3, 3]\nresolution = [32, 24]",
+            false,
+        ),
+    ];
+    for (name, surface, seam) in cases {
+        let scene = analytic_scene(&dir, name, surface);
+        let out = format!("out/{name}.glb");
+        let o = dir.slidecast(["bake", scene.to_str().unwrap(), "-o", &out]);
+        let stderr = String::from_utf8_lossy(&o.stderr);
+        assert!(o.status.success(), "{name}: {stderr}");
+        assert!(
+            dir.join(format!("out/{name}.{name}.png")).exists(),
+            "{name}"
+        );
+        if let Some(v) = &validator {
+            v.validate(&dir.join(&out)).assert_clean(name);
+        }
+        let (doc, buffers, _) = gltf::import(dir.join(&out)).unwrap();
+        let node = doc
+            .nodes()
+            .find(|n| n.name() == Some(&format!("texture:{name}")))
+            .unwrap_or_else(|| panic!("{name}: no texture node"));
+        let prim = node.mesh().unwrap().primitives().next().unwrap();
+        let r = prim.reader(|b| Some(&buffers[b.index()]));
+        let p: Vec<[f32; 3]> = r.read_positions().unwrap().collect();
+        let uv: Vec<[f32; 2]> = r.read_tex_coords(0).unwrap().into_f32().collect();
+        let idx: Vec<u32> = r.read_indices().unwrap().into_u32().collect();
+        let (lo, hi) = uv.iter().fold((f32::MAX, f32::MIN), |(lo, hi), w| {
+            (lo.min(w[0].min(w[1])), hi.max(w[0].max(w[1])))
+        });
+        assert!((lo, hi) == (0.0, 1.0), "{name}: UVs over {lo}..{hi}");
+        for t in idx.chunks(3) {
+            let us = t.iter().map(|&k| uv[k as usize][0]);
+            let (a, b) = us.fold((f32::MAX, f32::MIN), |(a, b), u| (a.min(u), b.max(u)));
+            assert!(b - a < 0.25, "{name}: a triangle's UVs span {a}..{b}");
+        }
+        if seam {
+            let at = |u: f32| -> Vec<[u32; 3]> {
+                let mut v: Vec<[u32; 3]> = (0..p.len())
+                    .filter(|&k| uv[k][0] == u)
+                    .map(|k| p[k].map(|c| (c * 1e4).round() as i64 as u32))
+                    .collect();
+                v.sort();
+                v
+            };
+            assert!(
+                !at(0.0).is_empty() && at(0.0) == at(1.0),
+                "{name}: the seam"
+            );
+        }
+    }
+}
+
+#[test]
+fn a_box_texture_is_refused_naming_the_surface_and_what_to_use_instead() {
+    let dir = common::Dir::new();
+    let scene = analytic_scene(
+        &dir,
+        "crate",
+        "kind = \"box\"\ncenter = [0, 0, 1]\nsize = [2, 2, 2]",
+    );
+    let o = dir.slidecast(["bake", scene.to_str().unwrap(), "-o", "out/c.glb"]);
+    let stderr = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(2), "{stderr}");
+    assert!(
+        stderr.contains("texture[0].surface") && stderr.contains("\"crate\" is a box"),
+        "{stderr}"
+    );
+    assert!(stderr.contains("as a mesh"), "{stderr}");
+}

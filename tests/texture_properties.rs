@@ -798,3 +798,46 @@ fn a_minified_slide_does_not_alias() {
         "unfiltered {raw_err} is not worse than filtered {ours_err}"
     );
 }
+
+/// A sphere's `uv = "auto"`: texture u is the longitude from `+x` towards `+y` over `[0, 2 pi]`,
+/// texture v (down) the latitude from the north pole; every fully lit texel in one slide cell
+/// equals the independent value at the exact point of that longitude and latitude.
+#[test]
+fn a_sphere_s_lit_texels_match_the_exact_values_of_its_angles() {
+    let dir = common::Dir::new();
+    noise(24, 18, 11).save(dir.join("slide.png")).unwrap();
+    let slide = image::open(dir.join("slide.png")).unwrap().into_rgba8();
+    let (size, n, ambient) = (192u32, 4u32, 0.1);
+    let tables = format!(
+        "[[projection]]\nprojector = \"lamp\"\nsurface = \"screen\"\nshadows = false\n\
+         [[texture]]\nsurface = \"screen\"\nsize = [{size}, {size}]\nsamples = {n}\n\
+         base = \"white\"\nambient = {ambient}\n"
+    );
+    let (c, r) = (DVec3::new(0.5, 0.0, 0.5), 3.0);
+    let sphere = format!(
+        "kind = \"sphere\"\ncenter = [{}, {}, {}]\nradius = {r}",
+        c.x, c.y, c.z
+    );
+    let s = scene(dir.path(), &sphere, &tables);
+    let baked = bake(&s, true);
+    let (share, compared) = compare_lit(
+        &baked,
+        &slide,
+        size,
+        n,
+        ambient,
+        |uv| {
+            let (lon, lat) = (
+                std::f64::consts::TAU * uv.x,
+                (0.5 - uv.y) * std::f64::consts::PI,
+            );
+            let d = DVec3::new(lat.cos() * lon.cos(), lat.cos() * lon.sin(), lat.sin());
+            (c + d * r, d)
+        },
+        2,
+    );
+    assert!(
+        compared > 2000 && share >= 0.999,
+        "sphere: {share} of {compared} within 2/255"
+    );
+}

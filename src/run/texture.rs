@@ -109,16 +109,26 @@ fn area_weighted_normals(positions: &[DVec3], triangles: &[[u32; 3]]) -> Vec<DVe
 }
 
 /// The texture's parameter layout on an analytic surface at `pose` (the check allows graphs,
-/// parametric surfaces and planes only).
+/// quartics, parametric surfaces, planes, spheres and tori): the parameter rectangle of the
+/// surface's patch 0, which its tessellation spans too. A graph or quartic: its `x`, `y`
+/// ranges; a plane: `[-w/2, w/2] x [-h/2, h/2]`; a sphere: longitude `[0, 2 pi]` (from `+x`
+/// towards `+y`) by latitude `[-pi/2, pi/2]`, so texture `v = 0` is the north pole (`+z`); a
+/// torus: the angle around its axis by the angle around the tube, both `[0, 2 pi]`. The seam
+/// (`u = 0` and `1`, for the torus `v = 0` and `1` too) is where the tessellation's first and
+/// last grid columns (rows) meet: separate vertices at the same point, so the written UVs never
+/// wrap across; a pole is a texture row whose texels all stand for one point.
 fn param_layout<'a>(scene: &Scene, pose: &'a Pose, def: &TextureDef) -> ParamLayout<'a> {
+    use std::f64::consts::{FRAC_PI_2, TAU};
     let surface = &pose.surfaces[def.surface];
     let (u, v) = match &scene.surfaces[def.surface].kind {
-        SurfaceKind::Graph { x, y, .. } => (*x, *y),
+        SurfaceKind::Graph { x, y, .. } | SurfaceKind::Quartic { x, y, .. } => (*x, *y),
         SurfaceKind::Parametric { u, v, .. } => (*u, *v),
         SurfaceKind::Plane { size, .. } => {
             let [w, h] = size.clone().map(|s| 0.5 * s.expr.eval(&[pose.t]));
             ([-w, w], [-h, h])
         }
+        SurfaceKind::Sphere { .. } => ([0.0, TAU], [-FRAC_PI_2, FRAC_PI_2]),
+        SurfaceKind::Torus { .. } => ([0.0, TAU], [0.0, TAU]),
         _ => ([0.0, 1.0], [0.0, 1.0]),
     };
     ParamLayout { surface, u, v }

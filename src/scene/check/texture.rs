@@ -237,8 +237,13 @@ impl Ctx<'_> {
     /// Whether an analytic surface kind has a (u, v) parameterization to bake into.
     fn analytic_uv(&self, kind: &SurfaceKind, name: &str, line: usize, key: &str) -> R<()> {
         match kind {
-            SurfaceKind::Graph { .. } | SurfaceKind::Parametric { .. } | SurfaceKind::Plane { .. } => Ok(()),
-            other => Err(self.err(line, key, format!("surface \"{name}\" is a {}, which has no single (u, v) parameterization to bake into (uv = \"auto\" takes a graph, a parametric surface, a plane, or a mesh with its own UVs)", other.name()))),
+            SurfaceKind::Graph { .. }
+            | SurfaceKind::Quartic { .. }
+            | SurfaceKind::Parametric { .. }
+            | SurfaceKind::Plane { .. }
+            | SurfaceKind::Sphere { .. }
+            | SurfaceKind::Torus { .. } => Ok(()),
+            other => Err(self.err(line, key, format!("surface \"{name}\" is a {}, whose six faces have no single (u, v) parameterization and no atlas layout yet to bake into (uv = \"auto\" takes a graph, quartic, parametric surface, plane, sphere, torus, or a mesh with its own UVs: a box with UVs can be given as a mesh)", other.name()))),
         }
     }
 
