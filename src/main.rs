@@ -460,7 +460,7 @@ fn render_command(
     }
     if let Some(d) = &rendered.diff {
         println!(
-            "texture error max {:.4} / p99 {:.4} texels over {} pixels ({} on silhouettes, measured along the normal; tolerance {}); {} pixels see different items; {} silhouette pixels unresolved (ray difference up to {:.3} texels)",
+            "texture error max {:.4} / p99 {:.4} texels over {} pixels ({} on silhouettes, measured along the normal; tolerance {}); {} pixels see different items; {} silhouette pixels unresolved (ray difference up to {:.3} texels){}",
             d.max,
             d.p99,
             d.compared,
@@ -468,7 +468,15 @@ fn render_command(
             scene.output.tolerance,
             d.mismatched,
             d.unresolved,
-            d.unresolved_max
+            d.unresolved_max,
+            if d.excluded > 0 {
+                format!(
+                    "; {} pixels on mesh texture nodes not compared (the mesh's own UVs, exact by construction)",
+                    d.excluded
+                )
+            } else {
+                String::new()
+            }
         );
     }
     if !quiet {

@@ -34,7 +34,8 @@ use crate::scene::{Compress, Scene, SceneError};
 pub use crate::export::encode::Encoding;
 use rayon::prelude::*;
 pub use texture::{
-    TextureImages, bake_texture_at, texture_images, texture_input, texture_png_path,
+    TextureImages, bake_texture_at, texture_images, texture_input, texture_param_layout,
+    texture_png_path,
 };
 
 /// Why a bake failed.

@@ -225,3 +225,54 @@ fn a_box_texture_is_refused_naming_the_surface_and_what_to_use_instead() {
     );
     assert!(stderr.contains("as a mesh"), "{stderr}");
 }
+
+/// `render --diff` on texture scenes: a plane's `texture:*` node is compared (its UVs are
+/// linear on the plane: no error), a sphere's is compared against its exact longitude and
+/// latitude (the chords' linear UVs are off by a bounded amount, and more on a coarser
+/// tessellation), a mesh's is not compared but counted apart; no pixel sees different items.
+#[test]
+fn render_diff_measures_texture_nodes_of_analytic_surfaces_and_counts_mesh_ones_apart() {
+    use slidecast::render::{RenderMode, RenderOptions, render};
+    let options = RenderOptions {
+        frame: 0,
+        width: 192,
+        height: 128,
+        no_refine: false,
+    };
+    let diff = |scene: &slidecast::scene::Scene| {
+        render(scene, RenderMode::Diff, &options)
+            .expect("render")
+            .diff
+            .expect("diff stats")
+    };
+    let root = common::repo_root();
+    let two = slidecast::scene::load_scene(&root.join("scenes/texture_two.toml")).unwrap();
+    let d = diff(&two);
+    assert!(
+        d.compared > 3000 && d.mismatched == 0 && d.excluded == 0,
+        "{d:?}"
+    );
+    assert!(d.max < 1e-3, "a plane's texture UVs are exact: {d:?}");
+    let obj = slidecast::scene::load_scene(&root.join("scenes/texture_obj.toml")).unwrap();
+    let d = diff(&obj);
+    assert!(
+        d.compared == 0 && d.mismatched == 0 && d.excluded > 1000,
+        "{d:?}"
+    );
+    let dir = common::Dir::new();
+    let ball = |res: &str| {
+        let surface =
+            format!("kind = \"sphere\"\ncenter = [0, -1, 1.5]\nradius = 2.2\nresolution = {res}");
+        slidecast::scene::load_scene(&analytic_scene(&dir, "ball", &surface)).unwrap()
+    };
+    let (fine, coarse) = (diff(&ball("[96, 48]")), diff(&ball("[12, 6]")));
+    assert!(
+        fine.compared > 500 && fine.mismatched < fine.compared / 50,
+        "{fine:?}"
+    );
+    eprintln!("sphere texture diff: fine {fine:?}\ncoarse {coarse:?}");
+    assert!(
+        fine.p99 > 0.0 && fine.p99 < 0.5 && coarse.p99 > 4.0 * fine.p99,
+        "fine {fine:?}, coarse {coarse:?}"
+    );
+}

@@ -19,7 +19,9 @@
 //! The heat map colours the error by [`heat_color`] on a scale of [`HEAT_SCALE_TOLERANCES`] times
 //! the scene's tolerance (blue 0, through green and yellow, red at full scale and above);
 //! mismatched pixels are white, unresolved ones magenta, pixels where neither sees a textured item
-//! keep a dim grey of the raster.
+//! keep a dim grey of the raster, as do pixels on a mesh's `texture:*` node, which are not
+//! compared ([`DiffStats::excluded`]). A `texture:*` node compares like any textured item: the
+//! raster's UV against the exact UV of the surface's parameterization, in texels of the texture.
 
 use image::RgbaImage;
 
@@ -60,6 +62,11 @@ pub struct DiffStats {
     pub p99: f64,
     /// Full scale of the heat map, texels.
     pub scale: f64,
+    /// Pixels where the raster sees a mesh's `texture:*` node, not compared: its triangles are
+    /// the surface and its UVs the mesh's own, so the UV shown is the exact one by construction
+    /// (painted dim grey on the heat map). An analytic surface's texture is compared (its
+    /// written tessellation against the exact parameterization, in texels of the texture).
+    pub excluded: usize,
 }
 
 /// A comparison's figures and heat map.
@@ -156,8 +163,22 @@ pub fn diff(
     let mut errors = Vec::new();
     let mut mismatched = 0;
     let (mut grazing, mut unresolved, mut unresolved_max) = (0, 0, 0.0f64);
+    let mesh_texture: Vec<bool> = raster
+        .items
+        .iter()
+        .map(|i| {
+            super::texture_of(scene, super::raster::item_name(&i.name))
+                .is_some_and(|t| scene.textures[t].asset.is_some())
+        })
+        .collect();
+    let mut excluded = 0;
     for (k, (r, e)) in raster.seen.iter().zip(&reference.seen).enumerate() {
+        let on_mesh_texture = r.is_some_and(|r| mesh_texture[r.item as usize]);
         let px = match (textured(r, raster), textured(e, reference)) {
+            _ if on_mesh_texture => {
+                excluded += 1;
+                dim(raster, k)
+            }
             (Some((nr, ur, ir)), Some((ne, ue, _)))
                 if nr == ne && same_depth(r.as_ref(), e.as_ref()) =>
             {
@@ -187,14 +208,7 @@ pub fn diff(
                     }
                 }
             }
-            (None, None) => {
-                let g = raster.image.as_raw()[4 * k..4 * k + 3]
-                    .iter()
-                    .map(|&c| c as u32)
-                    .sum::<u32>()
-                    / 9;
-                [g as u8, g as u8, g as u8, 255]
-            }
+            (None, None) => dim(raster, k),
             _ => {
                 mismatched += 1;
                 [255, 255, 255, 255]
@@ -214,7 +228,18 @@ pub fn diff(
             max,
             p99,
             scale,
+            excluded,
         },
         heat,
     }
+}
+
+/// The heat map's dim grey of the raster's pixel `k`.
+fn dim(raster: &Layer, k: usize) -> [u8; 4] {
+    let g = raster.image.as_raw()[4 * k..4 * k + 3]
+        .iter()
+        .map(|&c| c as u32)
+        .sum::<u32>()
+        / 9;
+    [g as u8, g as u8, g as u8, 255]
 }

@@ -230,13 +230,26 @@ pub struct Item {
 }
 
 impl Layer {
-    /// The texture size of a pixel's item, texels (`None` for untextured items).
+    /// The texture size of a pixel's item, texels (`None` for untextured items): its slide's
+    /// image, or a `texture:<surface>` node's `size`.
     pub fn texels(&self, scene: &Scene, item: u32) -> Option<DVec2> {
-        let image = self.items[item as usize].image?;
-        // a baked texture's image (after the slides) has no slide size: not compared
-        let rgba = &scene.slides.get(image)?.image.rgba;
+        let item = &self.items[item as usize];
+        if let Some(t) = texture_of(scene, &item.name) {
+            let size = scene.textures[t].size;
+            return Some(DVec2::new(f64::from(size[0]), f64::from(size[1])));
+        }
+        let rgba = &scene.slides.get(item.image?)?.image.rgba;
         Some(DVec2::new(rgba.width() as f64, rgba.height() as f64))
     }
+}
+
+/// The `[[texture]]` whose node is `name` (`texture:<surface>`), if any.
+pub fn texture_of(scene: &Scene, name: &str) -> Option<usize> {
+    let surface = name.strip_prefix("texture:")?;
+    scene
+        .textures
+        .iter()
+        .position(|t| scene.surfaces[t.surface].name == surface)
 }
 
 /// sRGB byte to linear, `((c + 0.055) / 1.055)^2.4` above the toe.
@@ -310,7 +323,9 @@ impl Texture {
 /// The sRGB colour of a seen pixel.
 pub(crate) fn color_of(seen: &Seen, items: &[Item], textures: &[Texture]) -> [u8; 4] {
     let rgb = match (seen.uv, items[seen.item as usize].image) {
-        (Some(uv), Some(image)) => textures[image].sample(uv) * seen.shade,
+        (Some(uv), Some(image)) if image < textures.len() => {
+            textures[image].sample(uv) * seen.shade
+        }
         _ => DVec3::splat(SURFACE_GREY * seen.shade),
     };
     [
@@ -453,7 +468,8 @@ pub fn render(
         raster_seconds: 0.0,
         reference_seconds: 0.0,
     };
-    let raster = if mode == RenderMode::Reference {
+    // the reference shows a `[[texture]]`'s baked image, so it needs the bake too
+    let export = if mode == RenderMode::Reference && scene.textures.is_empty() {
         None
     } else {
         let clock = std::time::Instant::now();
@@ -463,24 +479,32 @@ pub fn render(
         };
         let export = build_export_for(scene, &bake)?;
         out.bake_seconds = clock.elapsed().as_secs_f64();
-        let clock = std::time::Instant::now();
-        let t = pose.t;
-        let layer = raster::rasterize(&export, &camera, t, &document_textures(scene, &export));
-        out.raster_seconds = clock.elapsed().as_secs_f64();
-        Some(layer)
+        Some(export)
     };
+    let textures = match &export {
+        Some(e) => document_textures(scene, e),
+        None => textures,
+    };
+    let raster = match (&export, mode) {
+        (Some(export), RenderMode::Raster | RenderMode::Diff) => {
+            let clock = std::time::Instant::now();
+            let layer = raster::rasterize(export, &camera, pose.t, &textures);
+            out.raster_seconds = clock.elapsed().as_secs_f64();
+            Some(layer)
+        }
+        _ => None,
+    };
+    let maps = reference::maps_with(scene, &pose, export.as_ref());
     let reference = if mode == RenderMode::Raster {
         None
     } else {
         let clock = std::time::Instant::now();
-        let maps = reference::maps(scene, &pose);
         let layer = reference::render_reference(scene, &pose, &maps, &camera, &textures);
         out.reference_seconds = clock.elapsed().as_secs_f64();
         Some(layer)
     };
     match (raster, reference) {
         (Some(r), Some(e)) => {
-            let maps = reference::maps(scene, &pose);
             let d = diff::diff(scene, &pose, &maps, &camera, &r, &e);
             out.image = d.heat;
             out.diff = Some(d.stats);
@@ -499,7 +523,6 @@ pub fn render_layers(
 ) -> Result<(Layer, Layer), RenderError> {
     let pose = frame_pose(scene, options.frame)?;
     let camera = Camera::new(&pose.eye, options.width, options.height)?;
-    let textures = textures(scene);
     let export = build_export_for(
         scene,
         &BakeOptions {
@@ -507,8 +530,9 @@ pub fn render_layers(
             no_refine: options.no_refine,
         },
     )?;
-    let raster = raster::rasterize(&export, &camera, pose.t, &document_textures(scene, &export));
-    let maps = reference::maps(scene, &pose);
+    let textures = document_textures(scene, &export);
+    let raster = raster::rasterize(&export, &camera, pose.t, &textures);
+    let maps = reference::maps_with(scene, &pose, Some(&export));
     let reference = reference::render_reference(scene, &pose, &maps, &camera, &textures);
     Ok((raster, reference))
 }

@@ -58,7 +58,7 @@ struct ScreenTri {
 }
 
 /// Whether a mesh is visible at `t` (its STEP visibility keys; none: always).
-fn visible(mesh: &ExportMesh, t: f64) -> bool {
+pub(crate) fn visible(mesh: &ExportMesh, t: f64) -> bool {
     match &mesh.visibility {
         None => true,
         Some(keys) => {

@@ -8,7 +8,9 @@
 //! between the slide and `Q`; then it shows `uv(Q)` (the bake's exact map) with the shading
 //! `g = brightness + |l . n| (1 - brightness)`. A reflection's map ([`ReflectionMap`]) is the
 //! mirror with the eye's ray reflected about the true normal into the picture plane, shaded by
-//! the reflectance. An illusion's triangles lie on no surface, so it has no map yet (its
+//! the reflectance. A texture's map on an analytic surface ([`TextureMap`]) is the texture UV of
+//! the true point's parameter (a mesh's texture has none: its written triangles are the
+//! surface). An illusion's triangles lie on no surface, so it has no map yet (its
 //! pixels are not compared); [`maps`] is where each kind registers, one map per item of
 //! [`Scene::items`] and under its node name.
 //!
@@ -20,11 +22,13 @@ use rayon::prelude::*;
 
 use super::{Camera, Item, Layer, Seen, Texture, paint, surface_shade, view_cosine};
 use crate::bake::projection::SAME_POINT_RELATIVE;
+use crate::bake::texture::layout::ParamLayout;
+use crate::export::{ExportMaterial, ExportScene};
 use crate::geom::{Ray, SlideFrame};
 use crate::scene::Scene;
 use crate::scene::item::ItemKind;
 use crate::scene::pose::Pose;
-use crate::surface::{IntersectMethod, PosedSurface, SurfacePoint};
+use crate::surface::{IntersectMethod, PosedSurface, SurfaceParam, SurfacePoint};
 
 /// The smallest ray parameter range of a shadow ray, as a fraction of the lamp-to-point segment,
 /// whatever the scene's size (so a point never shadows itself).
@@ -162,8 +166,18 @@ impl ReferenceMap for ReflectionMap<'_> {
 }
 
 /// The reference maps of every baked item of a scene at a pose, in the order of
-/// [`Scene::items`].
+/// [`Scene::items`] (a texture's map shows no image: see [`maps_with`]).
 pub fn maps<'a>(scene: &'a Scene, pose: &'a Pose) -> Vec<Box<dyn ReferenceMap + 'a>> {
+    maps_with(scene, pose, None)
+}
+
+/// [`maps`], a texture's map showing the image that `export` (the bake's document) shows at
+/// the pose's time.
+pub fn maps_with<'a>(
+    scene: &'a Scene,
+    pose: &'a Pose,
+    export: Option<&ExportScene>,
+) -> Vec<Box<dyn ReferenceMap + 'a>> {
     let mut out: Vec<Box<dyn ReferenceMap + 'a>> = Vec::new();
     for baked in scene.items() {
         let item = Item {
@@ -180,12 +194,82 @@ pub fn maps<'a>(scene: &'a Scene, pose: &'a Pose) -> Vec<Box<dyn ReferenceMap + 
             }
             // An illusion's triangles lie off every surface: its reference needs its own map kind.
             ItemKind::Illusion(_) => {}
-            // A texture node carries the surface's own UVs, exact by construction: no UV error
-            // to measure, so no reference map (the raster shows its baked picture).
-            ItemKind::Texture(_) => {}
+            // An analytic surface's texture: the exact UV is its parameterization at the true
+            // point. A mesh's texture node is the mesh itself with its own UVs, exact by
+            // construction: no map (its pixels are not compared, `diff` counts them apart).
+            ItemKind::Texture(i) => {
+                let image = export.and_then(|e| texture_image_at(e, baked.node_name(), pose.t));
+                let t = &scene.textures[i];
+                if let Some(layout) = crate::run::texture_param_layout(scene, pose, i) {
+                    out.push(Box::new(TextureMap {
+                        item: Item {
+                            name: baked.node_name().to_owned(),
+                            image,
+                        },
+                        surface: t.surface,
+                        posed: &pose.surfaces[t.surface],
+                        layout,
+                    }));
+                }
+            }
         }
     }
     out
+}
+
+/// The image the bake's document shows for item `name` at time `t`: the material of its mesh
+/// (or flipbook node) visible then.
+fn texture_image_at(export: &ExportScene, name: &str, t: f64) -> Option<usize> {
+    export
+        .meshes
+        .iter()
+        .filter(|m| super::raster::item_name(&m.name) == name && super::raster::visible(m, t))
+        .find_map(|m| match m.material {
+            ExportMaterial::Textured { image } => Some(image),
+            ExportMaterial::Plain { .. } => None,
+        })
+}
+
+/// A `[[texture]]`'s exact picture on an analytic surface: the baked image at the texture UV of
+/// the true point's parameter (the bake computes each texel at its exact point, so the error
+/// left is the viewer's linear UV interpolation over the written tessellation), shade 1 (an
+/// unlit material). The surface is covered everywhere.
+pub struct TextureMap<'a> {
+    /// The texture's item (its node name; the image the document shows at the frame, where the
+    /// bake was built).
+    pub item: Item,
+    /// Index of the surface in the scene.
+    pub surface: usize,
+    /// That surface, posed at the frame.
+    pub posed: &'a PosedSurface,
+    /// The texture's parameter layout on it.
+    pub layout: ParamLayout<'a>,
+}
+
+impl ReferenceMap for TextureMap<'_> {
+    fn item(&self) -> &Item {
+        &self.item
+    }
+    fn surface(&self) -> usize {
+        self.surface
+    }
+    fn sample(&self, _ray: &Ray, hit: &SurfacePoint) -> Option<(DVec2, f64)> {
+        match hit.param {
+            SurfaceParam::Patch { uv, .. } => Some((self.layout.uv_of(uv), 1.0)),
+            SurfaceParam::Flat => None,
+        }
+    }
+    fn exact_uv(&self, point: DVec3) -> Option<DVec2> {
+        let near = SurfacePoint {
+            point,
+            normal: DVec3::Z,
+            param: SurfaceParam::Flat,
+        };
+        match self.posed.blend(&[(&near, 1.0)]).param {
+            SurfaceParam::Patch { uv, .. } => Some(self.layout.uv_of(uv)),
+            SurfaceParam::Flat => None,
+        }
+    }
 }
 
 /// The map of projection `i` at `pose`, shown as `item`.

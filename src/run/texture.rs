@@ -134,6 +134,17 @@ fn param_layout<'a>(scene: &Scene, pose: &'a Pose, def: &TextureDef) -> ParamLay
     ParamLayout { surface, u, v }
 }
 
+/// The parameter layout of texture `i` at `pose` when its surface is analytic (`None`: a mesh,
+/// whose own UVs the texture uses), for `slidecast render --diff`'s exact UVs.
+pub fn texture_param_layout<'a>(
+    scene: &Scene,
+    pose: &'a Pose,
+    i: usize,
+) -> Option<ParamLayout<'a>> {
+    let def = &scene.textures[i];
+    def.asset.is_none().then(|| param_layout(scene, pose, def))
+}
+
 /// The bake input of texture `i` at `pose`.
 pub fn texture_input<'a>(
     scene: &Scene,
