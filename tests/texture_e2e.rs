@@ -276,3 +276,99 @@ fn render_diff_measures_texture_nodes_of_analytic_surfaces_and_counts_mesh_ones_
         "fine {fine:?}, coarse {coarse:?}"
     );
 }
+
+/// A glTF quad (4 m, in the ground plane, facing up, counter-clockwise seen from above) under
+/// two nodes: `plain` at x = -5 and `mirror` at x = +5 with scale (-1, 1, 1).
+fn mirrored_quad(dir: &common::Dir) -> std::path::PathBuf {
+    let p: [[f32; 3]; 4] = [
+        [0.0, 0.0, 0.0],
+        [4.0, 0.0, 0.0],
+        [4.0, 0.0, -4.0],
+        [0.0, 0.0, -4.0],
+    ];
+    let uv: [[f32; 2]; 4] = [[0.0, 1.0], [1.0, 1.0], [1.0, 0.0], [0.0, 0.0]];
+    let mut bin: Vec<u8> = Vec::new();
+    p.iter().flatten().for_each(|x| bin.extend(x.to_le_bytes()));
+    (0..4).for_each(|_| {
+        [0f32, 1.0, 0.0]
+            .iter()
+            .for_each(|x| bin.extend(x.to_le_bytes()))
+    });
+    uv.iter()
+        .flatten()
+        .for_each(|x| bin.extend(x.to_le_bytes()));
+    [0u16, 1, 2, 0, 2, 3]
+        .iter()
+        .for_each(|i| bin.extend(i.to_le_bytes()));
+    dir.write("quad.bin", &bin);
+    let json = format!(
+        r#"{{"asset": {{"version": "2.0"}}, "scene": 0, "scenes": [{{"nodes": [0, 1]}}],
+"nodes": [{{"name": "plain", "mesh": 0, "translation": [-5, 0, 2]}},
+          {{"name": "mirror", "mesh": 0, "translation": [5, 0, 2], "scale": [-1, 1, 1]}}],
+"meshes": [{{"name": "quad", "primitives": [{{"attributes": {{"POSITION": 0, "NORMAL": 1, "TEXCOORD_0": 2}}, "indices": 3}}]}}],
+"buffers": [{{"uri": "quad.bin", "byteLength": {}}}],
+"bufferViews": [{{"buffer": 0, "byteOffset": 0, "byteLength": 48}}, {{"buffer": 0, "byteOffset": 48, "byteLength": 48}},
+                {{"buffer": 0, "byteOffset": 96, "byteLength": 32}}, {{"buffer": 0, "byteOffset": 128, "byteLength": 12}}],
+"accessors": [{{"bufferView": 0, "componentType": 5126, "count": 4, "type": "VEC3", "min": [0, 0, -4], "max": [4, 0, 0]}},
+              {{"bufferView": 1, "componentType": 5126, "count": 4, "type": "VEC3"}},
+              {{"bufferView": 2, "componentType": 5126, "count": 4, "type": "VEC2"}},
+              {{"bufferView": 3, "componentType": 5123, "count": 6, "type": "SCALAR"}}]}}"#,
+        bin.len()
+    );
+    dir.write("quad.gltf", json)
+}
+
+/// A part under a mirroring node is written with its windings turned over (`[a, c, b]`), so its
+/// written triangles face where its normals point, as the unmirrored part's do; the unmirrored
+/// part keeps the file's index order.
+#[test]
+fn a_mirrored_part_is_written_facing_its_front() {
+    let dir = common::Dir::new();
+    let quad = mirrored_quad(&dir);
+    let scene = analytic_scene(
+        &dir,
+        "quads",
+        &format!("kind = \"mesh\"\nfile = \"{}\"", quad.display()),
+    );
+    let o = dir.slidecast(["bake", scene.to_str().unwrap(), "-o", "out/q.glb"]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    if let Some(v) = common::tools::require_validator() {
+        v.validate(&dir.join("out/q.glb"))
+            .assert_clean("mirrored quad");
+    }
+    let (doc, buffers, _) = gltf::import(dir.join("out/q.glb")).unwrap();
+    let node = doc
+        .nodes()
+        .find(|n| n.name() == Some("texture:quads"))
+        .unwrap();
+    assert!(
+        node.transform().decomposed().2.iter().all(|&s| s > 0.0),
+        "no mirror"
+    );
+    let prim = node.mesh().unwrap().primitives().next().unwrap();
+    let r = prim.reader(|b| Some(&buffers[b.index()]));
+    let p: Vec<glam::Vec3> = r.read_positions().unwrap().map(glam::Vec3::from).collect();
+    let n: Vec<glam::Vec3> = r.read_normals().unwrap().map(glam::Vec3::from).collect();
+    let idx: Vec<u32> = r.read_indices().unwrap().into_u32().collect();
+    // part 0 (plain): vertices 0..4, the file's order; part 1 (mirror): 4..8, turned over
+    assert_eq!(idx, [0, 1, 2, 0, 2, 3, 4, 6, 5, 4, 7, 6]);
+    for t in idx.chunks(3) {
+        let [a, b, c] = [0, 1, 2].map(|k| t[k] as usize);
+        let face = (p[b] - p[a]).cross(p[c] - p[a]);
+        assert!(
+            face.dot(n[a]) > 0.0,
+            "triangle {t:?} faces away from its normal"
+        );
+    }
+    // the mirror part's vertices are the file's, mirrored in x about the node
+    assert!(
+        (p[5].x - 1.0).abs() < 1e-6 && (p[1].x + 1.0).abs() < 1e-6,
+        "{p:?}"
+    );
+    let extras: serde_json::Value =
+        serde_json::from_str(node.extras().as_ref().unwrap().get()).unwrap();
+    let parts = extras["slidecast"]["parts"].as_array().unwrap();
+    assert_eq!(parts[0]["winding_flipped"], false);
+    assert_eq!(parts[1]["winding_flipped"], true);
+    assert_eq!(parts[1]["node"], "mirror");
+}

@@ -3,9 +3,13 @@
 //! own mesh with an unlit material showing the image, [`texture_mesh`]) and as a PNG beside the
 //! glTF (`<output stem>.<surface>.png`, or the table's `file`).
 //!
-//! The node is the user's mesh as it came: every part's vertices (placed in the world, written
-//! as `f32`), its own UVs, normals and index order, parts one after the other in file order;
-//! the extras name each part's node, mesh and material and its vertex and triangle ranges. An
+//! The node is the user's mesh as it came: every part's vertices (placed in the world by its
+//! node transform, written as `f32`), its own UVs, normals and index order, parts one after the
+//! other in file order; the extras name each part's node, mesh and material and its vertex and
+//! triangle ranges. "As it came" keeps the index order but for one case: a part under a
+//! mirroring node transform (negative determinant) has its windings turned over in the world,
+//! and the written node does not mirror, so its triangles are written `[a, c, b]` (extras
+//! `winding_flipped`) and a viewer culling or lighting by winding shows their front. An
 //! analytic surface is written as its tessellation with the texture's UVs.
 
 use std::path::{Path, PathBuf};
@@ -331,11 +335,18 @@ pub fn texture_mesh(
                 positions.extend(p);
                 normals.extend(n);
                 uvs.extend(part.uvs.iter().flatten().copied());
-                triangles.extend(part.triangles.iter().map(|t| t.map(|x| x + first)));
+                // a mirroring node turns the file's windings over: written as [a, c, b], so
+                // that the (unmirrored) written node shows each triangle's front
+                let flip = part.mirrored();
+                triangles.extend(part.triangles.iter().map(|t| {
+                    let [a, b, c] = t.map(|x| x + first);
+                    if flip { [a, c, b] } else { [a, b, c] }
+                }));
                 parts.push(serde_json::json!({
                     "node": part.node_name, "mesh": part.mesh_name, "material": part.material_name,
                     "vertices": [first, positions.len()],
                     "triangles": [first_triangle, triangles.len()],
+                    "winding_flipped": flip,
                 }));
             }
         }
