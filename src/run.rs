@@ -208,6 +208,7 @@ pub fn bake_scene_watched(
         }
     }
     check_output_is_no_input(scene, &file, options.output.is_some())?;
+    check_texture_pngs_are_no_input(scene, &file)?;
     scene.check_budget(crate::scene::budget::max_memory())?;
     let started = Instant::now();
     let poses = checked_poses(scene)?;
@@ -260,6 +261,38 @@ fn check_output_is_no_input(scene: &Scene, file: &Path, from_flag: bool) -> Resu
             ),
         }),
     }
+}
+
+/// Bad input when a `[[texture]]`'s PNG (each frame's, for one that moves) would replace a file
+/// the scene reads ([`Scene::input_at`]: e.g. `file` naming the mesh's own base colour
+/// picture); `file` is the glTF's path.
+fn check_texture_pngs_are_no_input(scene: &Scene, file: &Path) -> Result<(), BakeError> {
+    for i in 0..scene.textures.len() {
+        let frames: Vec<Option<u32>> = if Item::texture(scene, i).moves() {
+            (0..scene.output.frames).map(Some).collect()
+        } else {
+            vec![None]
+        };
+        for frame in frames {
+            let png = texture_png_path(scene, i, file, frame);
+            if let Some(input) = scene.input_at(&png) {
+                return Err(BakeError::Output {
+                    path: png.clone(),
+                    message: format!(
+                        "texture[{i}]'s PNG ({}) is {}, which the scene reads; writing it would \
+                         replace that input; expected another `texture[{i}].file` or output path",
+                        if scene.textures[i].file.is_some() {
+                            "its `file`"
+                        } else {
+                            "named after the output"
+                        },
+                        input.display()
+                    ),
+                });
+            }
+        }
+    }
+    Ok(())
 }
 
 /// The bake input of projection `index` of `scene` at `pose`.

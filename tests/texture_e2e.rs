@@ -372,3 +372,45 @@ fn a_mirrored_part_is_written_facing_its_front() {
     assert_eq!(parts[1]["winding_flipped"], true);
     assert_eq!(parts[1]["node"], "mirror");
 }
+
+/// A texture PNG that would replace the mesh's own base colour picture (`map_Kd`) is refused
+/// with exit 2 naming the picture; the picture is untouched and nothing is written.
+#[test]
+fn a_texture_png_onto_the_mesh_s_own_picture_is_refused() {
+    let dir = common::Dir::new();
+    let meshes = common::repo_root().join("meshes");
+    for f in ["screen_uv.obj", "screen_uv.mtl", "screen_canvas.png"] {
+        std::fs::copy(meshes.join(f), dir.join(f)).unwrap();
+    }
+    let before = std::fs::read(dir.join("screen_canvas.png")).unwrap();
+    let text = std::fs::read_to_string(common::sample("texture_obj.toml"))
+        .unwrap()
+        .replace("../meshes/screen_uv.obj", "screen_uv.obj")
+        .replace(
+            "ambient = 0.3",
+            "ambient = 0.3\nfile = \"screen_canvas.png\"",
+        );
+    let scene = dir.write("scene.toml", text);
+    let o = dir.slidecast(["bake", scene.to_str().unwrap(), "-o", "out/t.glb"]);
+    let stderr = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(2), "{stderr}");
+    assert!(
+        stderr.contains("texture[0]") && stderr.contains("screen_canvas.png"),
+        "{stderr}"
+    );
+    assert_eq!(
+        std::fs::read(dir.join("screen_canvas.png")).unwrap(),
+        before
+    );
+    assert!(!dir.join("out").exists());
+    // the listed inputs hold the picture
+    let parsed = slidecast::scene::load_scene(&scene).unwrap();
+    assert!(
+        parsed
+            .input_files()
+            .iter()
+            .any(|p| p.ends_with("screen_canvas.png")),
+        "{:?}",
+        parsed.input_files()
+    );
+}

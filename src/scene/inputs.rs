@@ -1,6 +1,8 @@
-//! The files a scene reads (its own file, its slide images, its mesh files), so that a bake can
-//! refuse an output path that is one of them: `output.file = "screen.gltf"` beside a mesh
-//! `screen.gltf`, or `-o x.glb` on a scene file named `x.glb`, would replace the input.
+//! The files a scene reads (its own file, its slide images, its mesh files, the base colour
+//! textures of the meshes it bakes textures onto), so that a bake can refuse an output path that
+//! is one of them: `output.file = "screen.gltf"` beside a mesh `screen.gltf`, `-o x.glb` on a
+//! scene file named `x.glb`, or a `[[texture]]`'s PNG (`file`, or `<stem>.<surface>.png`) on the
+//! mesh's own `map_Kd` picture, would replace the input.
 //!
 //! Two paths are the same file when both exist and have the same device and inode (on Unix; so
 //! hard links and symbolic links are caught), or the same canonical path elsewhere.
@@ -8,18 +10,33 @@
 use std::path::{Path, PathBuf};
 
 use super::{Scene, SurfaceKind};
+use crate::surface::asset::ImageSource;
 
 impl Scene {
     /// Every file the scene reads, in file order: the scene file, the slide images, the mesh
-    /// files (as [`Scene::image_files`] and the surfaces hold them).
+    /// files (as [`Scene::image_files`] and the surfaces hold them), then the base colour
+    /// texture files (OBJ `map_Kd`, glTF image URIs) of the meshes a `[[texture]]` bakes onto,
+    /// which `base = "keep"` reads (a mesh no texture bakes onto is read for its triangles
+    /// only; its images are not opened, and no output is written under their names but a
+    /// texture's PNG, so these are the ones an output could replace).
     pub fn input_files(&self) -> Vec<&Path> {
         let meshes = self.surfaces.iter().filter_map(|s| match &s.kind {
             SurfaceKind::Mesh { file, .. } => Some(file.as_path()),
             _ => None,
         });
+        let base_images = self
+            .textures
+            .iter()
+            .filter_map(|t| t.asset.as_ref())
+            .flat_map(|a| &a.asset.parts)
+            .filter_map(|p| match &p.base_color_texture {
+                Some(ImageSource::File(f)) => Some(f.as_path()),
+                _ => None,
+            });
         std::iter::once(self.path.as_path())
             .chain(self.image_files.iter().map(PathBuf::as_path))
             .chain(meshes)
+            .chain(base_images)
             .collect()
     }
 
