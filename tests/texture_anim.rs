@@ -183,9 +183,9 @@ fn each_frame_is_the_still_bake_of_its_pose_and_resting_frames_are_not_baked_aga
         names,
         ["texture:sheet/0", "texture:sheet/1", "texture:sheet/2"]
     );
-    for i in 0..6 {
+    for (i, png) in pngs.iter().enumerate() {
         let run = i.min(2);
-        assert_eq!(node_png(&nodes[run], &buffers), pngs[i], "frame {i}");
+        assert_eq!(node_png(&nodes[run], &buffers), *png, "frame {i}");
         let shown: Vec<usize> = (0..3)
             .filter(|&k| shown_at(&doc, &buffers, &nodes[k], i as f64 / 6.0))
             .collect();
