@@ -35,7 +35,8 @@ use crate::scene::{Compress, Scene, SceneError};
 pub use crate::export::encode::Encoding;
 use rayon::prelude::*;
 pub use texture::{
-    TextureImages, bake_texture_at, texture_images, texture_input, texture_png_path,
+    TextureImages, bake_texture_at, texture_images, texture_input, texture_param_layout,
+    texture_png_path,
 };
 
 /// Why a bake failed.
@@ -103,15 +104,24 @@ pub struct ItemReport {
     pub texture: Option<TextureReport>,
 }
 
-/// What a `[[texture]]` item measured and where its PNG went.
+/// What a `[[texture]]` item measured and where its PNGs went.
 #[derive(Clone, Debug)]
 pub struct TextureReport {
-    /// What the texture bake counted and measured.
+    /// What the texture bake counted and measured: the first bake's counts, the shadow rays and
+    /// times of every bake added up, the largest slide texels per texel of any bake.
     pub stats: crate::bake::texture::TextureStats,
-    /// Where the PNG is written, beside the glTF (or the table's `file`).
-    pub png: PathBuf,
-    /// The baked image's index in the document's images.
-    pub image: usize,
+    /// The PNGs written, beside the glTF (or at the table's `file`), with the index of the image
+    /// each holds in the document's images: one for a still texture, one per frame (the PNG
+    /// sequence, [`texture_png_path`]) for a texture that moves.
+    pub pngs: Vec<(PathBuf, usize)>,
+    /// Frames whose texture was baked.
+    pub frames_baked: usize,
+    /// Frames that took the previous frame's image without a bake: their texture inputs (the
+    /// surface's pose, the lamps, slides and brightness) equal the previous frame's.
+    pub frames_reused: usize,
+    /// Of the baked frames, those whose image came out byte for byte an earlier frame's (the
+    /// document holds that image once).
+    pub frames_identical: usize,
 }
 
 /// What a bake wrote and measured.
@@ -199,6 +209,7 @@ pub fn bake_scene_watched(
         }
     }
     check_output_is_no_input(scene, &file, options.output.is_some())?;
+    check_texture_pngs_are_no_input(scene, &file)?;
     scene.check_budget(crate::scene::budget::max_memory())?;
     let started = Instant::now();
     let poses = checked_poses(scene)?;
@@ -224,16 +235,12 @@ pub fn bake_scene_watched(
             tolerance: scene.output.tolerance,
         },
     };
+    for t in items.iter().filter_map(|i| i.texture.as_ref()) {
+        export.side_files.extend(t.pngs.iter().cloned());
+    }
     let stats = write_scene(&file, &export)?;
     timings.encode += stats.encode_time;
     timings.write = stats.write_time;
-    let written = Instant::now();
-    let mut pngs = crate::export::files::Staging::new();
-    for t in items.iter().filter_map(|i| i.texture.as_ref()) {
-        pngs.stage(&t.png, &export.images[t.image].encoded)?;
-    }
-    pngs.commit()?;
-    timings.write += written.elapsed();
     Ok(BakeReport {
         file,
         bytes: stats.bytes,
@@ -258,6 +265,38 @@ fn check_output_is_no_input(scene: &Scene, file: &Path, from_flag: bool) -> Resu
             ),
         }),
     }
+}
+
+/// Bad input when a `[[texture]]`'s PNG (each frame's, for one that moves) would replace a file
+/// the scene reads ([`Scene::input_at`]: e.g. `file` naming the mesh's own base colour
+/// picture); `file` is the glTF's path.
+fn check_texture_pngs_are_no_input(scene: &Scene, file: &Path) -> Result<(), BakeError> {
+    for i in 0..scene.textures.len() {
+        let frames: Vec<Option<u32>> = if Item::texture(scene, i).moves() {
+            (0..scene.output.frames).map(Some).collect()
+        } else {
+            vec![None]
+        };
+        for frame in frames {
+            let png = texture_png_path(scene, i, file, frame);
+            if let Some(input) = scene.input_at(&png) {
+                return Err(BakeError::Output {
+                    path: png.clone(),
+                    message: format!(
+                        "texture[{i}]'s PNG ({}) is {}, which the scene reads; writing it would \
+                         replace that input; expected another `texture[{i}].file` or output path",
+                        if scene.textures[i].file.is_some() {
+                            "its `file`"
+                        } else {
+                            "named after the output"
+                        },
+                        input.display()
+                    ),
+                });
+            }
+        }
+    }
+    Ok(())
 }
 
 /// The bake input of projection `index` of `scene` at `pose`.
@@ -833,7 +872,6 @@ pub fn build_export_for(scene: &Scene, options: &BakeOptions) -> Result<ExportSc
 /// reflection) are made for the viewer the file describes: far from the origin that moves it
 /// by metres (4 m at 1e8 m), at the origin by about 1e-7 of its distance.
 fn checked_poses(scene: &Scene) -> Result<Vec<Pose>, BakeError> {
-    scene.check_still_textures()?;
     scene.check_frames()?;
     Ok((0..scene.output.frames)
         .into_par_iter()

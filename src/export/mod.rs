@@ -187,6 +187,10 @@ pub struct ExportScene {
     /// mesh name. A mesh listed here is quantized or not by that figure; the others by the
     /// first-order measure of the `quantize` module.
     pub quantization_measured: Vec<(String, f64)>,
+    /// Images also written as files of their own, `(path, index into images)` (a `[[texture]]`'s
+    /// PNG, or its PNG sequence, beside the glTF): staged with the glTF's own files and renamed
+    /// before the main file in one all-or-nothing commit ([`files::Staging`]).
+    pub side_files: Vec<(PathBuf, usize)>,
 }
 
 /// How vertex data is stored (`[output] compress`).
