@@ -485,7 +485,10 @@ impl ItemSink<'_> {
         if let Some(e) = written::refusal(self.scene, node, &w, stats.error_max, tolerance) {
             return Err(e.into());
         }
-        if self.scene.output.compress == Compress::Quantize {
+        if matches!(
+            self.scene.output.compress,
+            Compress::Quantize | Compress::Meshopt
+        ) {
             let q = written::measure_quantized(inputs, baked, &encoded.meshes, &ranges)?;
             self.export.quantization_measured.extend(q);
         }

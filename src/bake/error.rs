@@ -245,18 +245,15 @@ impl<F: Fn(DVec3) -> Option<DVec2>> ErrorProbe<'_, F> {
             };
             truth[k] = Some(if q.is_none() {
                 // not pinned: the patch point at the blended parameter, else the flat point
-                self.surface
-                    .eval(at, flat, normal)
-                    .unwrap_or(SurfacePoint {
-                        point: flat,
-                        normal,
-                        param: SurfaceParam::Flat,
-                    })
-            } else if normals {
-                self.surface.eval(at, point, normal).map_or(blended, |e| SurfacePoint {
-                    point,
-                    ..e
+                self.surface.eval(at, flat, normal).unwrap_or(SurfacePoint {
+                    point: flat,
+                    normal,
+                    param: SurfaceParam::Flat,
                 })
+            } else if normals {
+                self.surface
+                    .eval(at, point, normal)
+                    .map_or(blended, |e| SurfacePoint { point, ..e })
             } else {
                 blended
             });

@@ -130,7 +130,7 @@ fn quantized_lines(meshes: &[QuantizedMesh]) -> Vec<String> {
         let what = if q.quantized {
             "quantized"
         } else {
-            "kept f32 (quantized, it would pass the tolerance)"
+            "kept f32 (quantized, its error would exceed the tolerance)"
         };
         lines.push(format!(
             "{}: {what}: position step {:.3} mm, UVs {}; texture error after quantizing max {error:.3} texels (+{added:.4})",

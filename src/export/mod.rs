@@ -182,7 +182,7 @@ pub struct ExportScene {
     pub generator_extras: Option<serde_json::Value>,
     /// How vertex data is stored.
     pub compression: Compression,
-    /// With [`Compression::Quantize`]: the texture error quantizing adds to a mesh, texels, as
+    /// With [`Compression::Quantize`] or [`Compression::Meshopt`]: the texture error quantizing adds to a mesh, texels, as
     /// the bake's own probe measured it on the dequantized values ([`quantized_frames`]), by
     /// mesh name. A mesh listed here is quantized or not by that figure; the others by the
     /// first-order measure of the `quantize` module.

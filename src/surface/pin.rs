@@ -59,7 +59,11 @@ impl PosedSurface {
     /// line and the tolerance mapped there once), with the same steps and stopping rule; the
     /// points may differ from the scalar pin's in the last bits. `out` must be as long as
     /// `requests`.
-    pub fn pin_patches_to_lines(&self, requests: &[PinRequest], out: &mut [Option<(DVec3, DVec2)>]) {
+    pub fn pin_patches_to_lines(
+        &self,
+        requests: &[PinRequest],
+        out: &mut [Option<(DVec3, DVec2)>],
+    ) {
         assert_eq!(requests.len(), out.len(), "one answer per request");
         for (group, answers) in requests.chunks(LANES).zip(out.chunks_mut(LANES)) {
             let patch = group[0].patch;
