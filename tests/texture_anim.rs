@@ -27,12 +27,12 @@ fn anim_scene(dir: &common::Dir, name: &str, replace: &[(&str, &str)]) -> PathBu
 /// The lamp and its slide travel over all six frames (each pair replaces every occurrence).
 const TRAVELS: [(&str, &str); 1] = [("min(t, 1/3)", "t")];
 
-/// Bakes `scene` to `out` in `dir`; the stderr report.
+/// Bakes `scene` to `out` in `dir`; the report (stdout).
 fn bake(dir: &common::Dir, scene: &Path, out: &str) -> String {
     let o = dir.slidecast(["bake", scene.to_str().unwrap(), "-o", out]);
     let stderr = String::from_utf8_lossy(&o.stderr).into_owned();
     assert!(o.status.success(), "{stderr}");
-    stderr
+    String::from_utf8_lossy(&o.stdout).into_owned()
 }
 
 /// The `texture:<surface>` nodes of a document, by name.
@@ -262,7 +262,9 @@ fn a_moving_surface_keeps_its_morph_targets_under_the_texture_flipbook() {
             .collect();
         assert_eq!(shown, [i]);
     }
-    // frame 5's morph target is the sheet raised by 2 * 5/6 (glTF Y up)
+    // frame 5's morph target is the sheet raised by 2 * 5/6 (glTF Y up; the node is written
+    // around its centre: translation + base + delta)
+    let ty = nodes[0].transform().decomposed().0[1];
     let p = nodes[0].mesh().unwrap().primitives().next().unwrap();
     let r = p.reader(|b| Some(&buffers[b.index()]));
     let base: Vec<[f32; 3]> = r.read_positions().unwrap().collect();
@@ -270,7 +272,7 @@ fn a_moving_surface_keeps_its_morph_targets_under_the_texture_flipbook() {
     let delta: Vec<[f32; 3]> = delta.unwrap().collect();
     for (b, d) in base.iter().zip(&delta) {
         assert!(
-            (b[1] + d[1] - 2.0 * 5.0 / 6.0).abs() < 1e-5,
+            (ty + b[1] + d[1] - 2.0 * 5.0 / 6.0).abs() < 1e-5,
             "{b:?} + {d:?}"
         );
     }

@@ -63,10 +63,17 @@ fn the_texture_node_is_the_user_s_mesh_as_it_came() {
     let b = &buffers[view.buffer().index()];
     assert_eq!(&b[view.offset()..view.offset() + view.length()], &png[..]);
     assert!(prim.material().unlit());
-    // vertices, UVs, normals and indices: the asset's, part after part, bit for bit as f32
+    // vertices (as a viewer composes them, in f32), UVs, normals and indices: the asset's, part
+    // after part, bit for bit as f32
     let asset = load_asset(&common::repo_root().join("meshes/screen_uv.obj")).unwrap();
     let r = prim.reader(|b| Some(&buffers[b.index()]));
-    let positions: Vec<[f32; 3]> = r.read_positions().unwrap().collect();
+    // the node is written around its centre: a viewer's vertex is translation + offset
+    let t = node.transform().decomposed().0;
+    let positions: Vec<[f32; 3]> = r
+        .read_positions()
+        .unwrap()
+        .map(|p| [0, 1, 2].map(|c| t[c] + p[c]))
+        .collect();
     let uvs: Vec<[f32; 2]> = r.read_tex_coords(0).unwrap().into_f32().collect();
     let normals: Vec<[f32; 3]> = r.read_normals().unwrap().collect();
     let indices: Vec<u32> = r.read_indices().unwrap().into_u32().collect();

@@ -454,6 +454,7 @@ fn threejs_sees_the_quantized_geometry(
             frames: 6,
         })
         .collect();
+    let (float_json, _) = read_glb(&files[0].path);
     let r = three.probe_geometry(&files);
     let (f, q, m) = (&r.files[0], &r.files[1], &r.files[2]);
     assert_eq!(m.geometry.len(), q.geometry.len());
@@ -470,9 +471,11 @@ fn threejs_sees_the_quantized_geometry(
             canonical_triangles(&qg.index),
             "three.js {name}: triangles"
         );
-        // positions against the float file's (a float node has no transform): within half a
-        // step of the quantized node's scale
+        // positions against the float file's (a float node's transform is its translation, the
+        // centre it is written around): within half a step of the quantized node's scale
         let fg = &f.geometry[name];
+        let (fnode, _) = node(&float_json, name);
+        let ft: Vec<f64> = serde_json::from_value(fnode["translation"].clone()).unwrap();
         let (qnode, _) = node(quant_json, name);
         let t: Vec<f64> = serde_json::from_value(qnode["translation"].clone()).unwrap();
         // (a flipbook node hidden at t = 0 has scale 0: the step is in its extras)
@@ -484,7 +487,7 @@ fn threejs_sees_the_quantized_geometry(
         for (v, (a, b)) in mg.position.chunks(3).zip(fg.position.chunks(3)).enumerate() {
             for c in 0..3 {
                 let world = t[c] + s * a[c];
-                let want = b[c];
+                let want = ft[c] + b[c];
                 assert!(
                     (world - want).abs() <= 0.51 * step + 1e-6 * want.abs(),
                     "three.js {name} vertex {v}: {world} vs {want} (step {step})"
