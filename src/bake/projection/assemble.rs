@@ -55,6 +55,49 @@ impl Assembler {
         }
     }
 
+    /// Room for `n` working vertices in the table of those seen (allocated once at its final
+    /// size rather than grown as keys arrive; the outcome is the same).
+    pub fn reserve_work(&mut self, n: usize) {
+        if self.work.len() < n {
+            self.work.resize(n, u32::MAX);
+        }
+    }
+
+    /// Writes `v` (its normal turned towards the lamp) as a new output vertex; its index.
+    fn push_vertex(&mut self, v: &UvVertex) -> u32 {
+        let mut v = *v;
+        if v.at.normal.dot(self.light - v.at.point) < 0.0 {
+            v.at.normal = -v.at.normal;
+        }
+        self.mesh.vertices.push(v);
+        self.mesh
+            .shade
+            .push(shade(self.brightness, self.light, &v.at));
+        self.mesh.vertices.len() as u32 - 1
+    }
+
+    /// Adds the lit piece made of working triangle `tri` itself, its corners' output vertices
+    /// made by `corner` (from the working vertex's index) only when first seen: the same as
+    /// [`Assembler::add`] of the piece keyed [`VertexKey::Work`], without building the piece.
+    pub fn add_work(&mut self, tri: [u32; 3], corner: impl Fn(u32) -> UvVertex) {
+        let ids = tri.map(|k| {
+            let slot = k as usize;
+            if slot >= self.work.len() {
+                self.work
+                    .resize((slot + 1).max(2 * self.work.len()), u32::MAX);
+            }
+            match self.work[slot] {
+                u32::MAX => {
+                    let id = self.push_vertex(&corner(k));
+                    self.work[slot] = id;
+                    id
+                }
+                id => id,
+            }
+        });
+        self.push_triangle(ids);
+    }
+
     /// The output index of `key`, writing `v` (its normal turned towards the lamp) when new.
     fn vertex(&mut self, key: VertexKey, v: &UvVertex) -> u32 {
         let slot = match key {
@@ -73,15 +116,7 @@ impl Assembler {
                 None => Some(key),
             },
         };
-        let mut v = *v;
-        if v.at.normal.dot(self.light - v.at.point) < 0.0 {
-            v.at.normal = -v.at.normal;
-        }
-        self.mesh.vertices.push(v);
-        self.mesh
-            .shade
-            .push(shade(self.brightness, self.light, &v.at));
-        let id = self.mesh.vertices.len() as u32 - 1;
+        let id = self.push_vertex(v);
         match slot {
             None => {
                 if let VertexKey::Work(k) = key {
@@ -102,6 +137,12 @@ impl Assembler {
             self.vertex(piece[1].0, &piece[1].1),
             self.vertex(piece[2].0, &piece[2].1),
         ];
+        self.push_triangle(ids);
+    }
+
+    /// Writes the triangle of output vertices `ids`, wound to agree with their normals; left
+    /// out when degenerate (two corners merged, or no area).
+    fn push_triangle(&mut self, ids: [u32; 3]) {
         if ids[0] == ids[1] || ids[1] == ids[2] || ids[2] == ids[0] {
             return;
         }
@@ -120,10 +161,20 @@ impl Assembler {
 
     /// The mesh, with the error summary of its pieces' `samples` (texels, kept as f32) and
     /// the count of samples that fell back.
-    pub fn finish(self, samples: &mut [f32], fallbacks: u64, mut stats: BakeStats) -> BakedMesh {
+    pub fn finish(self, samples: &mut [f32], fallbacks: u64, stats: BakeStats) -> BakedMesh {
+        let summary = summarize_f32(samples);
+        self.finish_summarized(summary, fallbacks, stats)
+    }
+
+    /// [`Assembler::finish`] with the samples' max and p99 already summarized.
+    pub fn finish_summarized(
+        self,
+        (max, p99): (f64, f64),
+        fallbacks: u64,
+        mut stats: BakeStats,
+    ) -> BakedMesh {
         let mut mesh = self.mesh;
         stats.error_fallbacks += fallbacks;
-        let (max, p99) = summarize_f32(samples);
         stats.error_max = max;
         stats.error_p99 = p99;
         stats.triangles = mesh.triangles.len();

@@ -11,6 +11,7 @@
 
 mod assemble;
 mod slide_method;
+mod stream;
 mod surface_method;
 
 use glam::{DVec2, DVec3};
@@ -264,6 +265,24 @@ impl Refined {
             }
         }
         out.finish(&mut samples, fallbacks, stats)
+    }
+
+    /// Whether the driver marks any of the triangles for splitting (their longest edges by
+    /// `w`): above `tolerance` with an edge over [`RefineLimits::min_edge_texels`], or crossed
+    /// by a border with one over [`RefineLimits::border_edge_texels`] ([`Probing`]'s rule).
+    fn marked_any<W: Working>(&self, w: &W, tolerance: f64) -> bool {
+        let limits = RefineLimits::DEFAULT;
+        self.tris.iter().zip(&self.probed).any(|(&t, p)| {
+            let (over, crossed) = (p.max_error > tolerance, p.border);
+            if !over && !crossed {
+                return false;
+            }
+            let l = super::refine::edges(t)
+                .iter()
+                .map(|e| w.length(e.0, e.1))
+                .fold(0.0, f64::max);
+            (over && l > limits.min_edge_texels) || (crossed && l > limits.border_edge_texels)
+        })
     }
 
     /// Working triangles crossed by a border in some frame.

@@ -21,10 +21,10 @@ use glam::{DVec2, DVec3};
 use rayon::prelude::*;
 
 use super::assemble::{Piece, VertexKey};
-use super::{ProjectionInput, SAME_POINT_RELATIVE, Working, refine_working};
+use super::{ProjectionInput, Refined, SAME_POINT_RELATIVE, Working, refine_working, stream};
 use crate::bake::clip::{RECTANGLE, beyond_slide, plane_crossing};
 use crate::bake::error::UvVertex;
-use crate::bake::refine::{EdgeKey, edge_key};
+use crate::bake::refine::{EdgeKey, RefineLimits, edge_key};
 use crate::bake::{BakeStats, BakedMesh};
 use crate::geom::Ray;
 use crate::surface::PosedSingleHit;
@@ -35,16 +35,16 @@ pub const SHADOW_BISECTIONS: u32 = 48;
 
 /// A working vertex, projected once: what every triangle around it reads.
 #[derive(Clone, Copy, Debug)]
-struct WorkVertex {
-    at: SurfacePoint,
-    lit: bool,
+pub(super) struct WorkVertex {
+    pub(super) at: SurfacePoint,
+    pub(super) lit: bool,
     /// Its slide UV (`None` where the lamp's ray to it does not meet the slide plane).
-    uv: Option<DVec2>,
+    pub(super) uv: Option<DVec2>,
     /// On the lamp's side of the slide plane (cannot be lit).
-    behind: bool,
+    pub(super) behind: bool,
     /// The slide rectangle's lines ([`RECTANGLE`], bit `i` for line `i`) its UV (zero without
     /// one) is outside of.
-    outside: u8,
+    pub(super) outside: u8,
 }
 
 /// Where a polygon vertex lies, to recognise polygon edges that are part of a working edge.
@@ -66,9 +66,11 @@ struct PolyVertex {
 
 use crate::bake::clip::snap_to_rectangle as snap_to_slide;
 
-struct SurfaceWork<'a, 'b> {
-    input: &'a ProjectionInput<'b>,
-    verts: Vec<WorkVertex>,
+/// The working mesh of a surface-method bake: the tessellation's vertices, each projected and
+/// classified once, and how to make any working triangle's pieces.
+pub(super) struct SurfaceWork<'a, 'b> {
+    pub(super) input: &'a ProjectionInput<'b>,
+    pub(super) verts: Vec<WorkVertex>,
     scale: f64,
     /// Shadow rays cast (from any thread).
     rays: AtomicU64,
@@ -128,7 +130,7 @@ impl<'a, 'b> SurfaceWork<'a, 'b> {
     /// (clipping would keep nothing); or beyond it inside the rectangle and lit or unlit
     /// throughout. Its pieces (none, or the triangle itself) are then made from its vertices
     /// at no cost.
-    fn trivial(&self, tri: [u32; 3]) -> bool {
+    pub(super) fn trivial(&self, tri: [u32; 3]) -> bool {
         let v = tri.map(|k| &self.verts[k as usize]);
         if v.iter().all(|v| v.behind) {
             return true;
@@ -523,23 +525,64 @@ impl Working for SurfaceWork<'_, '_> {
     }
 }
 
-/// Bakes one instant by the surface method (module docs): tessellate, refine the working triangles
-/// against the tolerance, clip each against the slide plane, the rectangle and, with shadows, the
-/// lamp's view, and assemble the pieces.
+/// Bakes one instant by the surface method (module docs): tessellate, project every vertex
+/// once, and stream the triangles that need no clipping and no split ([`super::stream`]); the
+/// others are refined against the tolerance, clipped against the slide plane, the rectangle
+/// and, with shadows, the lamp's view; then the pieces are assembled in triangle order. Where
+/// the refinement would split a triangle, the whole mesh goes through the driver instead
+/// ([`bake_driven`]: splits reach neighbours the stream made), with the same outcome.
 pub fn bake(input: &ProjectionInput) -> BakedMesh {
-    let mut stats = BakeStats {
-        method: "surface",
-        ..BakeStats::default()
-    };
     let tess = input.surface.tessellate(input.resolution);
     let mut work = SurfaceWork::new(input, tess.vertices);
-    stats.single_hit_frames = usize::from(work.single_hit.is_some());
-    let refined = refine_working(
-        &mut work,
-        tess.triangles,
-        std::slice::from_ref(input),
-        &mut stats,
-    );
+    let streamed = stream::classify(&work, &tess.triangles, input.tolerance);
+    let hard = streamed.hard();
+    if hard.len() == tess.triangles.len() {
+        return bake_driven(input, work, tess.triangles);
+    }
+    let (vertices, rays) = (work.verts.len(), work.rays.load(Ordering::Relaxed));
+    let mut stats = new_stats(&work);
+    let refined = if hard.is_empty() {
+        input.progress.round(0, tess.triangles.len());
+        None
+    } else {
+        let hard_tris: Vec<[u32; 3]> = hard.iter().map(|&i| tess.triangles[i as usize]).collect();
+        // measured only; were any to be split, the stream's neighbours would need splitting too
+        let measure_only = ProjectionInput {
+            refine: false,
+            ..*input
+        };
+        let refined = refine_working(
+            &mut work,
+            hard_tris,
+            std::slice::from_ref(&measure_only),
+            &mut stats,
+        );
+        let may_split = input.refine && tess.triangles.len() < RefineLimits::DEFAULT.max_triangles;
+        if may_split && refined.marked_any(&work, input.tolerance) {
+            work.verts.truncate(vertices);
+            work.rays.store(rays, Ordering::Relaxed);
+            return bake_driven(input, work, tess.triangles);
+        }
+        Some(refined)
+    };
+    stats.rays = work.rays.load(Ordering::Relaxed);
+    stats.border_edges = refined.as_ref().map_or(0, Refined::border_triangles);
+    stream::assemble(&work, &tess.triangles, streamed, refined.as_ref(), stats)
+}
+
+/// A bake's stats before refinement: the method, and whether shadows were proven absent.
+fn new_stats(work: &SurfaceWork) -> BakeStats {
+    BakeStats {
+        method: "surface",
+        single_hit_frames: usize::from(work.single_hit.is_some()),
+        ..BakeStats::default()
+    }
+}
+
+/// The surface method with every working triangle through the refinement driver.
+fn bake_driven(input: &ProjectionInput, mut work: SurfaceWork, tris: Vec<[u32; 3]>) -> BakedMesh {
+    let mut stats = new_stats(&work);
+    let refined = refine_working(&mut work, tris, std::slice::from_ref(input), &mut stats);
     stats.rays = work.rays.load(Ordering::Relaxed);
     stats.border_edges = refined.border_triangles();
     refined.assemble(&work, 0, input.light, input.brightness, stats)
@@ -634,5 +677,64 @@ mod tests {
             );
             assert_eq!(shadowed > 0, shadows, "shadow borders only with shadows");
         }
+    }
+    /// The streamed bake makes the mesh the driver makes for every triangle (vertices in the
+    /// same order, triangles, shading, stats), with and without shadows and refinement, on a
+    /// mesh where the stream carries most triangles and the rest are clipped or shadowed.
+    #[test]
+    fn streamed_bake_equals_the_driven_bake() {
+        let surface = PosedSurface::new(
+            "wave",
+            Box::new(MeshSurface::new(wavy_grid(60))),
+            Similarity::IDENTITY,
+        );
+        let light = DVec3::new(-2.5, -0.5, 1.2);
+        let center = light + (DVec3::ZERO - light) / 3.0;
+        let frame = SlideFrame::new(center, center - light, DVec3::Z, 0.0, 0.5, 0.4).unwrap();
+        let mut streamed_with_hard = 0;
+        for (shadows, refine, tolerance) in [
+            (false, false, 0.5),
+            (true, false, 0.5),
+            (false, true, 0.5),
+            (true, true, 0.5),
+            (false, true, 1e-4),
+            (true, true, 50.0),
+        ] {
+            let input = ProjectionInput {
+                surface: &surface,
+                light,
+                frame,
+                eye: DVec3::new(0.5, -3.0, 2.0),
+                texels: DVec2::new(64.0, 50.0),
+                method: ProjectionMethod::Surface,
+                intersect: IntersectMethod::Exact,
+                resolution: [1, 1],
+                shadows,
+                brightness: 0.3,
+                tolerance,
+                refine,
+                progress: &crate::progress::Silent,
+            };
+            let tess = surface.tessellate(input.resolution);
+            let work = SurfaceWork::new(&input, tess.vertices.clone());
+            let streamed = stream::classify(&work, &tess.triangles, tolerance);
+            let lit = streamed.class.iter().filter(|&&c| c == stream::LIT).count();
+            let hard = streamed.hard().len();
+            let fast = bake(&input);
+            let slow = bake_driven(&input, work, tess.triangles.clone());
+            let case = format!("shadows {shadows}, refine {refine}, tolerance {tolerance}");
+            assert_eq!(fast.stats, slow.stats, "{case}");
+            assert_eq!(fast.vertices, slow.vertices, "{case}");
+            assert_eq!(fast.shade, slow.shade, "{case}");
+            assert_eq!(fast.triangles, slow.triangles, "{case}");
+            assert!(fast.stats.triangles > 500, "{case}");
+            if slow.stats.rounds == 0 && hard > 0 {
+                streamed_with_hard += 1;
+            }
+            if tolerance == 1e-4 {
+                assert!(slow.stats.rounds > 0, "a tight tolerance splits: {case}");
+            }
+        }
+        assert!(streamed_with_hard >= 2, "the stream met clipped triangles");
     }
 }
