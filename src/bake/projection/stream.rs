@@ -59,27 +59,64 @@ impl Streamed {
     }
 }
 
-/// The errors at the [`SAMPLES`] of working triangle `v` as its own piece (corner UVs snapped
+/// The sample weights, component by component, padded to 8 lanes (the last repeats the
+/// centroid) so the per-sample arithmetic of [`lit_errors`] runs as vector lanes.
+const WEIGHTS: [[f64; 8]; 3] = {
+    let mut w = [[0.0; 8]; 3];
+    let mut k = 0;
+    while k < 8 {
+        let s = if k < K { k } else { 3 };
+        w[0][k] = SAMPLES[s][0];
+        w[1][k] = SAMPLES[s][1];
+        w[2][k] = SAMPLES[s][2];
+        k += 1;
+    }
+    w
+};
+
+/// The errors at the [`SAMPLES`] of working triangle `tri` as its own piece (corner UVs snapped
 /// to the slide as the piece's are), written into `out`; their max and the samples without an
-/// exact UV. The error probe's arithmetic for a piece of flat points, operation for operation.
+/// exact UV. The error probe's arithmetic for a piece of flat points (the sample's flat point
+/// projected by [`crate::geom::SlideFrame::project`], its UV against the interpolated one),
+/// operation for operation in the same order, so the same bits; written lane by lane over the
+/// samples (no fused operations), which the compiler turns into vector instructions.
 fn lit_errors(work: &SurfaceWork, tri: [u32; 3], out: &mut [f32]) -> (f64, u32) {
     let input = work.input;
+    let f = &input.frame;
+    let l = input.light;
     let v = tri.map(|k| &work.verts[k as usize]);
     let uv = v.map(|v| snap_to_rectangle(v.uv.unwrap_or(DVec2::ZERO)));
     let p = v.map(|v| v.at.point);
-    let (mut max, mut fallbacks) = (0.0f64, 0);
-    for (k, w) in SAMPLES.iter().enumerate() {
-        let flat = p[0] * w[0] + p[1] * w[1] + p[2] * w[2];
-        let shown = uv[0] * w[0] + uv[1] * w[1] + uv[2] * w[2];
-        let e = match input.exact_uv(flat) {
-            Some(exact) => ((exact - shown) * input.texels).length(),
-            None => {
-                fallbacks += 1;
-                0.0
-            }
+    let num = (f.center - l).dot(f.forward);
+    let (mut e, mut valid) = ([0.0f64; 8], [false; 8]);
+    for k in 0..8 {
+        let w = [WEIGHTS[0][k], WEIGHTS[1][k], WEIGHTS[2][k]];
+        let x = p[0].x * w[0] + p[1].x * w[1] + p[2].x * w[2];
+        let y = p[0].y * w[0] + p[1].y * w[1] + p[2].y * w[2];
+        let z = p[0].z * w[0] + p[1].z * w[1] + p[2].z * w[2];
+        let (dx, dy, dz) = (x - l.x, y - l.y, z - l.z);
+        let den = dx * f.forward.x + dy * f.forward.y + dz * f.forward.z;
+        let s = num / den;
+        let (qx, qy, qz) = (l.x + dx * s, l.y + dy * s, l.z + dz * s);
+        let (cx, cy, cz) = (qx - f.center.x, qy - f.center.y, qz - f.center.z);
+        let u = (cx * f.right.x + cy * f.right.y + cz * f.right.z) / f.width + 0.5;
+        let t = 0.5 - (cx * f.up.x + cy * f.up.y + cz * f.up.z) / f.height;
+        let su = uv[0].x * w[0] + uv[1].x * w[1] + uv[2].x * w[2];
+        let sv = uv[0].y * w[0] + uv[1].y * w[1] + uv[2].y * w[2];
+        let (eu, ev) = ((u - su) * input.texels.x, (t - sv) * input.texels.y);
+        // `project`'s and `exact_uv`'s conditions: in front of the lamp, beyond the slide
+        valid[k] = den > 0.0 && num > 0.0 && s <= 1.0;
+        e[k] = if valid[k] {
+            (eu * eu + ev * ev).sqrt()
+        } else {
+            0.0
         };
-        out[k] = e as f32;
-        max = max.max(e);
+    }
+    let (mut max, mut fallbacks) = (0.0f64, 0);
+    for k in 0..K {
+        fallbacks += u32::from(!valid[k]);
+        out[k] = e[k] as f32;
+        max = max.max(e[k]);
     }
     (max, fallbacks)
 }
@@ -270,5 +307,81 @@ mod tests {
         for x in xs {
             assert_eq!(from_order_key(order_key(x)).to_bits(), x.to_bits());
         }
+    }
+    /// The lane-wise errors are the error probe's, bit for bit, on every lit triangle of a
+    /// wavy mesh under a low lamp (strongly projective UVs), with its fallbacks.
+    #[test]
+    fn lit_errors_are_the_probes_bit_for_bit() {
+        use crate::bake::error::ErrorProbe;
+        use crate::bake::projection::ProjectionInput;
+        use crate::geom::{Similarity, SlideFrame};
+        use crate::scene::ProjectionMethod;
+        use crate::surface::mesh_io::TriangleMesh;
+        use crate::surface::{IntersectMethod, MeshSurface, PosedSurface};
+        use glam::DVec3;
+        let n = 50;
+        let mut m = TriangleMesh::default();
+        for j in 0..=n {
+            for i in 0..=n {
+                let (x, y) = (i as f64 / 25.0 - 1.0, j as f64 / 25.0 - 1.0);
+                m.positions
+                    .push(DVec3::new(x, y, 0.3 * (4.0 * x).sin() * (3.0 * y).cos()));
+            }
+        }
+        let v = |i: usize, j: usize| (j * (n + 1) + i) as u32;
+        for j in 0..n {
+            for i in 0..n {
+                m.triangles.push([v(i, j), v(i + 1, j), v(i + 1, j + 1)]);
+                m.triangles.push([v(i, j), v(i + 1, j + 1), v(i, j + 1)]);
+            }
+        }
+        let surface =
+            PosedSurface::new("wave", Box::new(MeshSurface::new(m)), Similarity::IDENTITY);
+        let light = DVec3::new(-2.5, -0.5, 1.2);
+        let center = light + (DVec3::ZERO - light) / 3.0;
+        let frame = SlideFrame::new(center, center - light, DVec3::Z, 0.3, 0.9, 0.7).unwrap();
+        let input = ProjectionInput {
+            surface: &surface,
+            light,
+            frame,
+            eye: DVec3::new(0.5, -3.0, 2.0),
+            texels: DVec2::new(2048.0, 1500.0),
+            method: ProjectionMethod::Surface,
+            intersect: IntersectMethod::Exact,
+            resolution: [1, 1],
+            shadows: false,
+            brightness: 0.3,
+            tolerance: 0.5,
+            refine: false,
+            progress: &crate::progress::Silent,
+        };
+        let probe = ErrorProbe {
+            flat_pieces_exact: true,
+            surface: &surface,
+            eye: input.eye,
+            exact_uv: |p| input.exact_uv(p),
+            texels: input.texels,
+        };
+        let tess = surface.tessellate([1, 1]);
+        let work = SurfaceWork::new(&input, tess.vertices);
+        let mut checked = 0;
+        for &t in &tess.triangles {
+            let mut pieces = Vec::new();
+            use crate::bake::projection::Working;
+            work.pieces(t, 0, &mut pieces);
+            if !work.trivial(t) || pieces.len() != 1 {
+                continue;
+            }
+            let piece = &pieces[0];
+            let mut want = [0.0; 7];
+            let e = probe.triangle([&piece[0].1, &piece[1].1, &piece[2].1], &mut want);
+            let mut got = [0.0f32; 7];
+            let (max, fallbacks) = lit_errors(&work, t, &mut got);
+            assert_eq!(max.to_bits(), e.max.to_bits(), "{t:?}");
+            assert_eq!(fallbacks, e.fallbacks, "{t:?}");
+            assert_eq!(got, want.map(|x| x as f32), "{t:?}");
+            checked += 1;
+        }
+        assert!(checked > 2000, "{checked} lit triangles checked");
     }
 }

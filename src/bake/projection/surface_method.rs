@@ -86,7 +86,7 @@ fn derived(parts: impl Hash) -> VertexKey {
 
 impl<'a, 'b> SurfaceWork<'a, 'b> {
     /// The working mesh over the surface's tessellated `vertices`, each lit and projected.
-    fn new(input: &'a ProjectionInput<'b>, vertices: Vec<SurfacePoint>) -> Self {
+    pub(super) fn new(input: &'a ProjectionInput<'b>, vertices: Vec<SurfacePoint>) -> Self {
         let mut work = SurfaceWork {
             input,
             verts: Vec::new(),
@@ -720,6 +720,12 @@ mod tests {
             let streamed = stream::classify(&work, &tess.triangles, tolerance);
             let lit = streamed.class.iter().filter(|&&c| c == stream::LIT).count();
             let hard = streamed.hard().len();
+            // a tolerance below every triangle's error sends them all to the driver
+            let all_hard = tolerance < 1e-3;
+            assert!(
+                (lit > 500 || all_hard && lit == 0) && hard > 20,
+                "{lit} lit, {hard} hard"
+            );
             let fast = bake(&input);
             let slow = bake_driven(&input, work, tess.triangles.clone());
             let case = format!("shadows {shadows}, refine {refine}, tolerance {tolerance}");
