@@ -6,7 +6,7 @@
 
 use glam::{DVec2, DVec3};
 
-use super::bvh::MeshBvh;
+use super::bvh::{MeshBvh, PACKET};
 use super::implicit::IntersectMethod;
 use super::mesh_io::TriangleMesh;
 use super::{LocalSurface, PatchPoint, RayHit, SurfaceParam, SurfacePoint, Tessellation};
@@ -101,6 +101,22 @@ impl LocalSurface for MeshSurface {
                 param: SurfaceParam::Flat,
             },
         })
+    }
+    /// The rays in packets of [`PACKET`] through [`MeshBvh::occluded_packet`] (the answers of
+    /// [`MeshBvh::occluded`], which are `cast_ray`'s hit or miss).
+    fn occluded_local(
+        &self,
+        rays: &[(Ray, (f64, f64))],
+        _method: IntersectMethod,
+        out: &mut [bool],
+    ) {
+        for (rays, out) in rays.chunks(PACKET).zip(out.chunks_mut(PACKET)) {
+            let mut packet = [(DVec3::ZERO, DVec3::ZERO, 0.0, 0.0); PACKET];
+            for (p, (ray, range)) in packet.iter_mut().zip(rays) {
+                *p = (ray.origin, ray.dir, range.0, range.1);
+            }
+            self.bvh.occluded_packet(&packet[..rays.len()], out);
+        }
     }
     fn eval_patch(&self, _patch: u32, _uv: DVec2) -> Option<PatchPoint> {
         None

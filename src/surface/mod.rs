@@ -110,6 +110,20 @@ pub trait LocalSurface: Send + Sync + std::fmt::Debug {
         method: IntersectMethod,
     ) -> Option<RayHit>;
 
+    /// Whether each of `rays` (local, with its open `t` range) meets the surface: `out[i]` is
+    /// `cast_local_ray(rays[i]).is_some()`, which is what the default does ray by ray; a kind
+    /// may answer a batch of coherent rays together (a mesh walks its BVH once per packet).
+    fn occluded_local(
+        &self,
+        rays: &[(Ray, (f64, f64))],
+        method: IntersectMethod,
+        out: &mut [bool],
+    ) {
+        for ((ray, range), o) in rays.iter().zip(out.iter_mut()) {
+            *o = self.cast_local_ray(ray, *range, method).is_some();
+        }
+    }
+
     /// The methods this kind can intersect with: `exact` only for degree <= 4 (and meshes),
     /// `newton` and `march` only for kinds with an implicit equation.
     fn supports(&self, method: IntersectMethod) -> bool;
@@ -249,6 +263,40 @@ impl PosedSurface {
             t: hit.t,
             at: self.to_world(hit.at),
         })
+    }
+
+    /// Whether each of `rays` (world, with its open `t` range) meets the surface: `out[i]` is
+    /// `cast_ray(rays[i]).is_some()`, with the same counts, answered as a batch by the kind
+    /// ([`LocalSurface::occluded_local`]): the shadow rays of many points at once.
+    pub fn occluded_batch(
+        &self,
+        rays: &[(Ray, (f64, f64))],
+        method: IntersectMethod,
+        out: &mut [bool],
+    ) {
+        assert_eq!(rays.len(), out.len());
+        let mut local = Vec::with_capacity(rays.len());
+        let mut slot = Vec::with_capacity(rays.len());
+        for (i, (ray, range)) in rays.iter().enumerate() {
+            out[i] = false;
+            if self.ray_box.ray_interval(ray, *range).is_none() {
+                continue;
+            }
+            local.push((self.transform.inverse_ray(ray), *range));
+            slot.push(i);
+        }
+        let outside = (rays.len() - local.len()) as u64;
+        self.rays
+            .cast
+            .fetch_add(rays.len() as u64, Ordering::Relaxed);
+        self.rays
+            .outside_bounds
+            .fetch_add(outside, Ordering::Relaxed);
+        let mut hit = vec![false; local.len()];
+        self.local.occluded_local(&local, method, &mut hit);
+        for (i, h) in slot.into_iter().zip(hit) {
+            out[i] = h;
+        }
     }
 
     /// World point, derivatives and normal of a patch point.

@@ -47,6 +47,18 @@ pub(super) struct WorkVertex {
     pub(super) outside: u8,
 }
 
+/// Working vertices whose shadow rays are cast as one batch (neighbours in the tessellation's
+/// order, so their rays from the lamp are coherent).
+const SHADOW_BATCH: usize = 64;
+
+/// What deciding whether the lamp sees a point takes.
+enum LitQuery {
+    /// Known without a ray (behind the slide plane; or no shadows to trace).
+    Known(bool),
+    /// Lit exactly when this ray meets the surface nowhere in this `t` range.
+    Ray(Ray, (f64, f64)),
+}
+
 /// Where a polygon vertex lies, to recognise polygon edges that are part of a working edge.
 #[derive(Clone, Copy, Debug, PartialEq)]
 enum Support {
@@ -100,21 +112,60 @@ impl<'a, 'b> SurfaceWork<'a, 'b> {
                 None
             },
         };
-        work.verts = vertices
+        if !input.shadows || work.single_hit.is_some() {
+            work.verts = vertices
+                .into_par_iter()
+                .map(|at| work.work_vertex(at))
+                .collect();
+            return work;
+        }
+        // the shadow rays in batches of neighbouring vertices (coherent rays from the lamp)
+        let mut verts: Vec<WorkVertex> = vertices
             .into_par_iter()
-            .map(|at| work.work_vertex(at))
+            .map(|at| work.vertex_lit(at, false))
             .collect();
+        verts
+            .par_chunks_mut(SHADOW_BATCH)
+            .for_each(|batch| work.light_batch(batch));
+        work.verts = verts;
         work
+    }
+
+    /// Sets `lit` of each vertex of `batch`, its shadow rays cast as one batch.
+    fn light_batch(&self, batch: &mut [WorkVertex]) {
+        let mut rays = Vec::with_capacity(batch.len());
+        let mut slot = Vec::with_capacity(batch.len());
+        for (i, v) in batch.iter_mut().enumerate() {
+            match self.lit_query(v.at.point) {
+                LitQuery::Known(lit) => v.lit = lit,
+                LitQuery::Ray(ray, range) => {
+                    rays.push((ray, range));
+                    slot.push(i);
+                }
+            }
+        }
+        let mut blocked = vec![false; rays.len()];
+        self.input
+            .surface
+            .occluded_batch(&rays, self.input.intersect, &mut blocked);
+        for (i, b) in slot.into_iter().zip(blocked) {
+            batch[i].lit = !b;
+        }
     }
 
     /// The working vertex at `at`: lit, projected and classified once.
     fn work_vertex(&self, at: SurfacePoint) -> WorkVertex {
+        self.vertex_lit(at, self.lit(at.point))
+    }
+
+    /// The working vertex at `at`, projected and classified, lit as `lit` says.
+    fn vertex_lit(&self, at: SurfacePoint, lit: bool) -> WorkVertex {
         let input = self.input;
         let uv = input.frame.project(input.light, at.point).map(|(uv, _)| uv);
         let shown = uv.unwrap_or(DVec2::ZERO);
         WorkVertex {
             at,
-            lit: self.lit(at.point),
+            lit,
             uv,
             behind: beyond_slide(&input.frame, input.light, at.point) < 0.0,
             outside: RECTANGLE
@@ -148,25 +199,34 @@ impl<'a, 'b> SurfaceWork<'a, 'b> {
 
     /// Whether the lamp sees `p` (beyond the slide plane, not hidden by the surface).
     fn lit(&self, p: DVec3) -> bool {
+        match self.lit_query(p) {
+            LitQuery::Known(lit) => lit,
+            LitQuery::Ray(ray, range) => self
+                .input
+                .surface
+                .cast_ray(&ray, range, self.input.intersect)
+                .is_none(),
+        }
+    }
+
+    /// What deciding whether the lamp sees `p` takes (a shadow ray is counted when asked for).
+    fn lit_query(&self, p: DVec3) -> LitQuery {
         let input = self.input;
         if beyond_slide(&input.frame, input.light, p) < 0.0 {
-            return false;
+            return LitQuery::Known(false);
         }
         if !input.shadows || self.single_hit.is_some() {
             // nothing to shadow, or proven that nothing can (the lamp sees the whole surface)
-            return true;
+            return LitQuery::Known(true);
         }
         self.rays.fetch_add(1, Ordering::Relaxed);
         let ray = Ray::through(input.light, p);
         let Some((_, s_slide)) = input.frame.project(input.light, p) else {
-            return false;
+            return LitQuery::Known(false);
         };
         let len = (p - input.light).length();
         let margin = SAME_POINT_RELATIVE * self.scale / len.max(f64::MIN_POSITIVE);
-        input
-            .surface
-            .cast_ray(&ray, (s_slide, 1.0 - margin.max(1e-12)), input.intersect)
-            .is_none()
+        LitQuery::Ray(ray, (s_slide, 1.0 - margin.max(1e-12)))
     }
 
     fn vertex(&self, k: u32) -> PolyVertex {

@@ -302,6 +302,92 @@ impl MeshBvh {
     }
 }
 
+/// Rays per packet of [`MeshBvh::occluded_packet`].
+pub const PACKET: usize = 8;
+
+impl MeshBvh {
+    /// [`MeshBvh::occluded`] for up to [`PACKET`] rays at once (`rays[i]`: origin, direction,
+    /// `t_min`, `t_max`; answer in `out[i]`): one walk of the tree for the packet, each node
+    /// tested for the rays still active there, a ray dropped once it is blocked. Each answer is
+    /// the one [`MeshBvh::occluded`] gives: a ray takes part in a node exactly when its own box
+    /// test passes there, and accepts the same hits. Rays with a zero direction component are
+    /// answered one by one.
+    pub fn occluded_packet(&self, rays: &[(DVec3, DVec3, f64, f64)], out: &mut [bool]) {
+        assert!(rays.len() <= PACKET && out.len() == rays.len());
+        let mut packed: [Option<Ray>; PACKET] = Default::default();
+        let mut range = [(0.0, 0.0); PACKET];
+        let mut active = 0u32;
+        for (i, &(o, d, t_min, t_max)) in rays.iter().enumerate() {
+            out[i] = false;
+            let Some(ray) = Ray::new(o, d) else { continue };
+            if self.nodes.is_empty() || !valid_interval(t_min, t_max) {
+                continue;
+            }
+            if ray.any_zero {
+                out[i] = self.any_hit::<true>(&ray, t_min, t_max);
+                continue;
+            }
+            packed[i] = Some(ray);
+            range[i] = (t_min, slack_up(t_max));
+            active |= 1 << i;
+        }
+        let mut stack = [(0u32, 0u32); STACK_SIZE];
+        let (mut sp, mut blocked) = (0, 0u32);
+        if active != 0 {
+            stack[0] = (0, active);
+            sp = 1;
+        }
+        while sp > 0 {
+            sp -= 1;
+            let (ni, mask) = stack[sp];
+            let node = &self.nodes[ni as usize];
+            let mut here = 0u32;
+            let mut m = mask & !blocked;
+            while m != 0 {
+                let i = m.trailing_zeros() as usize;
+                m &= m - 1;
+                let ray = packed[i].as_ref().expect("packed ray");
+                if ray
+                    .hits_box::<false>(node, range[i].0, range[i].1)
+                    .is_some()
+                {
+                    here |= 1 << i;
+                }
+            }
+            if here == 0 {
+                continue;
+            }
+            if node.count > 0 {
+                let first = node.offset as usize;
+                for tri in &self.tris[first..first + node.count as usize] {
+                    let mut m = here & !blocked;
+                    while m != 0 {
+                        let i = m.trailing_zeros() as usize;
+                        m &= m - 1;
+                        let t_max = rays[i].3;
+                        let ray = packed[i].as_ref().expect("packed ray");
+                        if let Some((t, _, _)) = ray.triangle(tri) {
+                            if t > rays[i].2 && t < t_max {
+                                blocked |= 1 << i;
+                            }
+                        }
+                    }
+                }
+                if blocked == active {
+                    break;
+                }
+            } else {
+                stack[sp] = (node.offset, here);
+                stack[sp + 1] = (ni + 1, here);
+                sp += 2;
+            }
+        }
+        for (i, o) in out.iter_mut().enumerate() {
+            *o |= blocked & (1 << i) != 0;
+        }
+    }
+}
+
 /// Whether `(t, id)` beats the best hit so far (`t` smaller; equal `t`: smaller index).
 #[inline(always)]
 fn better(t: f64, id: u32, t_min: f64, best_t: f64, best_id: Option<u32>) -> bool {

@@ -443,3 +443,69 @@ fn bad_input_gives_no_hit_and_no_nan() {
     assert_eq!(empty.cast_ray(o, d, 0.0, 1e9), None);
     assert_eq!(empty.bounds(), (DVec3::ZERO, DVec3::ZERO));
 }
+
+/// Packets of shadow rays (from a lamp to every vertex, ending just short of it, as the
+/// surface method casts them) and of random rays, some axis-parallel, get exactly the answers
+/// of [`MeshBvh::occluded`] ray by ray: on the sample screen meshes, the icosphere, a height
+/// field like the 1M benchmark grid (smaller) and a triangle soup; packets of every length.
+#[test]
+fn occluded_packets_answer_as_single_rays() {
+    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("meshes");
+    let mut rng = SplitMix64::new(17);
+    let meshes = vec![
+        load_mesh(&dir.join("screen.obj")).unwrap(),
+        load_mesh(&dir.join("screen_uv.obj")).unwrap(),
+        icosphere(),
+        height_field(60),
+        soup(&mut rng, 400),
+    ];
+    let (mut blocked, mut total) = (0, 0);
+    for (m, mesh) in meshes.iter().enumerate() {
+        let bvh = MeshBvh::build(mesh);
+        let (lo, hi) = mesh
+            .positions
+            .iter()
+            .fold((DVec3::MAX, DVec3::MIN), |(lo, hi), p| {
+                (lo.min(*p), hi.max(*p))
+            });
+        let size = (hi - lo).length();
+        let mut rays = Vec::new();
+        for lamp in [
+            (lo + hi) * 0.5 + DVec3::new(0.3, -0.2, 1.5) * size,
+            (lo + hi) * 0.5 + DVec3::new(-0.9, 0.1, 0.2) * size,
+            (lo + hi) * 0.5,
+        ] {
+            for p in &mesh.positions {
+                rays.push((lamp, *p - lamp, 0.0, 1.0 - 1e-9));
+            }
+        }
+        for r in 0..4000 {
+            let o = rng.vec(-2.0, 2.0) * size;
+            let mut d = rng.dir() * rng.range(0.1, 10.0);
+            if r % 5 == 0 {
+                d = DVec3::ZERO;
+                d[r % 3] = 1.0;
+            }
+            rays.push((o, d, rng.range(-1.0, 0.5), rng.range(0.5, 3.0) * size));
+        }
+        let mut start = 0;
+        let mut len = 1;
+        while start < rays.len() {
+            let packet = &rays[start..(start + len).min(rays.len())];
+            let mut out = vec![true; packet.len()];
+            bvh.occluded_packet(packet, &mut out);
+            for (k, (&(o, d, t0, t1), &got)) in packet.iter().zip(&out).enumerate() {
+                let want = bvh.occluded(o, d, t0, t1);
+                assert_eq!(got, want, "mesh {m}, ray {}", start + k);
+                blocked += usize::from(want);
+                total += 1;
+            }
+            start += len;
+            len = len % PACKET + 1;
+        }
+    }
+    assert!(
+        blocked > total / 20 && blocked < total - total / 20,
+        "{blocked} of {total} rays blocked"
+    );
+}
