@@ -452,7 +452,7 @@ fn bad_input_gives_no_hit_and_no_nan() {
 fn occluded_packets_answer_as_single_rays() {
     let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("meshes");
     let mut rng = SplitMix64::new(17);
-    let meshes = vec![
+    let meshes = [
         load_mesh(&dir.join("screen.obj")).unwrap(),
         load_mesh(&dir.join("screen_uv.obj")).unwrap(),
         icosphere(),
