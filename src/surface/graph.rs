@@ -65,12 +65,18 @@ impl Graph {
         resolution: [u32; 2],
     ) -> Result<Graph, TryReserveError> {
         let with_gradient = ExprSet::with_derivatives(f, &[0, 1]);
-        let cells =
-            HeightBounds::try_build(x, y, resolution, HEIGHT_SAMPLES_PER_CELL, |px, py| {
-                let mut o = [0.0; 3];
-                with_gradient.eval_into(&[px, py, t], &mut o);
-                o
-            })?;
+        // the lattice in one pass (each sine of x or y alone once per column or row), the
+        // same values as `height_grad` point by point
+        let cells = HeightBounds::try_build_lattice(
+            x,
+            y,
+            resolution,
+            HEIGHT_SAMPLES_PER_CELL,
+            |xs, ys, samples| {
+                samples.resize(xs.len() * ys.len(), [0.0; 3]);
+                with_gradient.eval_grid(xs, ys, &[0.0, 0.0, t], samples.as_flattened_mut());
+            },
+        )?;
         Ok(Graph {
             f: f.clone(),
             slopes: [f.derivative(0), f.derivative(1)],

@@ -69,6 +69,7 @@ mod bounds;
 mod compile;
 mod derivative;
 mod eval;
+mod grid;
 mod lanes;
 mod parse;
 mod simplify;
@@ -346,6 +347,38 @@ impl ExprSet {
             out[0] = self.program.exec_lanes::<T>(values, &mut []);
         } else if self.len > 1 {
             self.program.exec_lanes::<T>(values, out);
+        }
+    }
+
+    /// [`ExprSet::eval_into`] at every point of a lattice, variable 0 taking `xs` (columns) and
+    /// variable 1 `ys` (rows), the others their value in `fixed` (whose first two are ignored):
+    /// `out[(j * xs.len() + i) * self.len() + k]` becomes output `k` at `(xs[i], ys[j])`, bit for
+    /// bit what [`ExprSet::eval_into`] gives there, with each function of one of the two
+    /// variables alone computed once per column or row (the `grid` module). Where `fixed` is
+    /// too short for a variable the set uses, or `out` is shorter than the lattice's outputs,
+    /// the outputs that fit are set to NaN.
+    pub fn eval_grid(&self, xs: &[f64], ys: &[f64], fixed: &[f64], out: &mut [f64]) {
+        self.eval_grid_vars(xs, ys, (0, 1), fixed, out);
+    }
+
+    /// [`ExprSet::eval_grid`] with the lattice's variables named: `vars.0` takes `xs`, `vars.1`
+    /// takes `ys` (two different indices).
+    pub fn eval_grid_vars(
+        &self,
+        xs: &[f64],
+        ys: &[f64],
+        vars: (usize, usize),
+        fixed: &[f64],
+        out: &mut [f64],
+    ) {
+        let needed = xs.len() * ys.len() * self.len;
+        if fixed.len() < self.program.needs || out.len() < needed || vars.0 == vars.1 {
+            out.fill(f64::NAN);
+            return;
+        }
+        if self.len > 0 {
+            self.program
+                .exec_grid(xs, ys, vars, fixed, self.len, &mut out[..needed]);
         }
     }
 

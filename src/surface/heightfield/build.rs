@@ -24,6 +24,27 @@ impl HeightBounds {
         samples_per_cell: u32,
         height: impl Fn(f64, f64) -> Sample3,
     ) -> Result<HeightBounds, TryReserveError> {
+        Self::try_build_lattice(x, y, cells, samples_per_cell, |xs, ys, samples| {
+            for &py in ys {
+                for &px in xs {
+                    samples.push(height(px, py));
+                }
+            }
+        })
+    }
+
+    /// [`HeightBounds::try_build`] with the whole lattice sampled by `fill(xs, ys, samples)`:
+    /// it must append `[f, f_x, f_y]` at every `(xs[i], ys[j])`, row after row (`j` outer), to
+    /// the empty `samples` (which has room for them), as a lattice evaluator does
+    /// ([`crate::math::expr::ExprSet::eval_grid`]). The same bounds as `try_build` with the same
+    /// values.
+    pub fn try_build_lattice(
+        x: [f64; 2],
+        y: [f64; 2],
+        cells: [u32; 2],
+        samples_per_cell: u32,
+        fill: impl FnOnce(&[f64], &[f64], &mut Vec<Sample3>),
+    ) -> Result<HeightBounds, TryReserveError> {
         let n = [cells[0].max(1) as usize, cells[1].max(1) as usize];
         let k = samples_per_cell.max(1) as usize;
         let nf = [n[0] * k, n[1] * k];
@@ -33,7 +54,7 @@ impl HeightBounds {
         let samples = reserved((nf[0] + 1) * (nf[1] + 1))?;
         let curv = reserved(fine_cells)?;
         let bands = reserved(fine_cells)?;
-        let lattice = Lattice::sample(x, y, nf, height, samples);
+        let lattice = Lattice::sample(x, y, nf, fill, samples);
         let margin = CELL_MARGIN_RELATIVE * (x[1] - x[0]).abs().max((y[1] - y[0]).abs());
         let bands = lattice.fine_bands(&lattice.curvature(fine, curv), fine, margin, bands);
         let mut levels = mip_levels(
@@ -98,21 +119,23 @@ fn finite(s: &Sample3) -> bool {
 }
 
 impl Lattice {
+    /// The lattice points' coordinates, then `fill` (see [`HeightBounds::try_build_lattice`]).
     fn sample(
         x: [f64; 2],
         y: [f64; 2],
         nf: [usize; 2],
-        height: impl Fn(f64, f64) -> Sample3,
+        fill: impl FnOnce(&[f64], &[f64], &mut Vec<Sample3>),
         mut samples: Vec<Sample3>,
     ) -> Lattice {
         let (sx, sy) = (nf[0] + 1, nf[1] + 1);
-        for j in 0..sy {
-            for i in 0..sx {
-                let px = x[0] + (x[1] - x[0]) * i as f64 / (sx - 1) as f64;
-                let py = y[0] + (y[1] - y[0]) * j as f64 / (sy - 1) as f64;
-                samples.push(height(px, py));
-            }
-        }
+        let xs: Vec<f64> = (0..sx)
+            .map(|i| x[0] + (x[1] - x[0]) * i as f64 / (sx - 1) as f64)
+            .collect();
+        let ys: Vec<f64> = (0..sy)
+            .map(|j| y[0] + (y[1] - y[0]) * j as f64 / (sy - 1) as f64)
+            .collect();
+        fill(&xs, &ys, &mut samples);
+        assert_eq!(samples.len(), sx * sy, "one sample per lattice point");
         Lattice { samples, nf }
     }
 
