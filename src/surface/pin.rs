@@ -94,12 +94,27 @@ impl PosedSurface {
             s: 0.0,
             active: false,
         }; LANES];
+        // most lines of a group start at the eye: its image is computed once
+        let mut last_origin: Option<(DVec3, DVec3)> = None;
         for (k, r) in group.iter().enumerate() {
             out[k] = None;
             let dd = r.dir.length_squared();
             let ok = dd > 0.0 && r.tolerance > 0.0;
+            let origin = match last_origin {
+                Some((world, local))
+                    if world.to_array().map(f64::to_bits)
+                        == r.origin.to_array().map(f64::to_bits) =>
+                {
+                    local
+                }
+                _ => {
+                    let local = t.inverse_point(r.origin);
+                    last_origin = Some((r.origin, local));
+                    local
+                }
+            };
             lanes[k] = Lane {
-                origin: t.inverse_point(r.origin),
+                origin,
                 dir: t.inverse_vector(r.dir),
                 tolerance: r.tolerance / t.scale,
                 uv: r.uv,

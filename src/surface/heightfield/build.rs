@@ -185,14 +185,22 @@ impl Lattice {
     ) -> Vec<Band> {
         let nf = self.nf;
         let diag = fine.length();
+        // the largest curvature of each cell and its left and right neighbours, then of three
+        // such rows: the 3 x 3 neighbourhood's (the curvatures are not NaN, so the order of
+        // the maxima does not matter)
+        let across: Vec<f64> = (0..nf[0] * nf[1])
+            .map(|at| {
+                let (i, row) = (at % nf[0], at - at % nf[0]);
+                (i.saturating_sub(1)..(i + 2).min(nf[0]))
+                    .fold(0.0f64, |m, ii| m.max(curv[row + ii]))
+            })
+            .collect();
         for j in 0..nf[1] {
             for i in 0..nf[0] {
                 let c = self.corners(i, j);
                 let mut kappa = 0.0f64;
                 for jj in j.saturating_sub(1)..(j + 2).min(nf[1]) {
-                    for ii in i.saturating_sub(1)..(i + 2).min(nf[0]) {
-                        kappa = kappa.max(curv[jj * nf[0] + ii]);
-                    }
+                    kappa = kappa.max(across[jj * nf[0] + i]);
                 }
                 kappa *= KAPPA_SAFETY;
                 if !c.iter().all(finite) || !kappa.is_finite() {

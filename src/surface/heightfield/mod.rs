@@ -162,7 +162,8 @@ impl HeightBounds {
         let kept = cells_kept.saturating_mul(band);
         let samples = (nf[0] + 1).saturating_mul(nf[1] + 1);
         let lattice = samples.saturating_mul(std::mem::size_of::<Sample3>() as u64);
-        let curvature = fine.saturating_mul(8);
+        // the curvatures and their maxima along rows (`build`'s `fine_bands`)
+        let curvature = fine.saturating_mul(16);
         let peak = lattice
             .saturating_add(curvature)
             .saturating_add(fine.saturating_mul(band));
