@@ -6,6 +6,8 @@
 //!   `.glb` in a temporary folder (the part of `bake_scene` after the compute, less the untextured
 //!   surface mesh).
 //! - `demo/bake_scene`: the whole `run::bake_scene` (pose, surface tessellation, bake, write).
+//! - `demo/pose`: `Scene::pose` of one frame of the clip (the sheet's height bounds for ray
+//!   casting, sampled on the lattice by `math::expr::grid`; the clip poses 120 of these).
 //!
 //! Threads: rayon's default (all cores); set `RAYON_NUM_THREADS=1` for one core.
 
@@ -76,6 +78,9 @@ fn demo(c: &mut Criterion) {
     };
     group.bench_function("bake_scene", |b| {
         b.iter(|| black_box(bake_scene(&scene, &full).expect("bake")))
+    });
+    group.bench_function("pose", |b| {
+        b.iter(|| black_box(scene.pose(black_box(7)).expect("pose 7")))
     });
     group.finish();
 }

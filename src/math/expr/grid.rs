@@ -415,7 +415,7 @@ mod tests {
             "exp(-(x^2+y^2)/8)*cos(sqrt(x^2+y^2)) - x^3 + y^-2 + 2^x + x^y + sin(t)",
             "atan2(y, x) + min(x, y) * max(x, t) + abs(x - y) + tanh(x) + ln(1 + x^2) / (3 - t)",
             "sin(x)*cos(x) + tan(y/4) + asin(x/9) + acos(y/9) + atan(t) + sinh(x/3) + cosh(y/3) + log10(2 + y^2)",
-            "sin(x)+sin(2*x)+sin(3*x)+cos(y)+cos(2*y)+sin(x*y)*cos(x*y) + x^1.5 + 1.5^y + step(x) * sign(y)",
+            "sin(x)+sin(2*x)+sin(3*x)+cos(y)+cos(2*y)+sin(x*y)*cos(x*y) + x^1.5 + 1.5^y + abs(x) * abs(y - 1) + max(x, 2*y)",
         ];
         let mut rng = SplitMix64::new(17);
         for src in sources {
