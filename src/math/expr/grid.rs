@@ -152,11 +152,11 @@ impl Program {
         };
         let mut rows_out = vec![0.0; outputs.max(1) * nx];
         for (j, &y) in ys.iter().enumerate() {
-            for v in 0..self.needs {
+            for (v, &f) in fixed.iter().enumerate().take(self.needs) {
                 let value = if v == col {
                     None
                 } else {
-                    Some(if v == row { y } else { fixed[v] })
+                    Some(if v == row { y } else { f })
                 };
                 let r = &mut m.regs[v * nx..(v + 1) * nx];
                 match value {
@@ -422,7 +422,7 @@ mod tests {
             let e = Expr::parse(src, &["x", "y", "t"]).unwrap();
             for set in [
                 ExprSet::with_derivatives(&e, &[0, 1]),
-                ExprSet::new(&[e.clone()]),
+                ExprSet::new(std::slice::from_ref(&e)),
             ] {
                 let n = set.len();
                 let xs: Vec<f64> = (0..13).map(|_| rng.range(-8.0, 8.0)).collect();
