@@ -54,9 +54,11 @@ impl HeightBounds {
         let samples = reserved((nf[0] + 1) * (nf[1] + 1))?;
         let curv = reserved(fine_cells)?;
         let bands = reserved(fine_cells)?;
+        let across = reserved(fine_cells)?;
         let lattice = Lattice::sample(x, y, nf, fill, samples);
         let margin = CELL_MARGIN_RELATIVE * (x[1] - x[0]).abs().max((y[1] - y[0]).abs());
-        let bands = lattice.fine_bands(&lattice.curvature(fine, curv), fine, margin, bands);
+        let curv = lattice.curvature(fine, curv);
+        let bands = lattice.fine_bands(&curv, across, fine, margin, bands);
         let mut levels = mip_levels(
             Level {
                 n: nf,
@@ -175,10 +177,11 @@ impl Lattice {
 
     /// The band of every fine cell, row by row, with its Hessian bound `kappa` taken from the
     /// curvature `curv` of the cell and its eight neighbours, times [`KAPPA_SAFETY`].
-    /// `bands` is empty, with room for them.
+    /// `bands` and `across` (the curvatures' maxima along rows) are empty, with room for them.
     fn fine_bands(
         &self,
         curv: &[f64],
+        mut across: Vec<f64>,
         fine: DVec2,
         margin: f64,
         mut bands: Vec<Band>,
@@ -186,15 +189,12 @@ impl Lattice {
         let nf = self.nf;
         let diag = fine.length();
         // the largest curvature of each cell and its left and right neighbours, then of three
-        // such rows: the 3 x 3 neighbourhood's (the curvatures are not NaN, so the order of
-        // the maxima does not matter)
-        let across: Vec<f64> = (0..nf[0] * nf[1])
-            .map(|at| {
-                let (i, row) = (at % nf[0], at - at % nf[0]);
-                (i.saturating_sub(1)..(i + 2).min(nf[0]))
-                    .fold(0.0f64, |m, ii| m.max(curv[row + ii]))
-            })
-            .collect();
+        // such rows: the 3 x 3 neighbourhood's (`max` passes over NaN and the curvatures are
+        // never negative zero, so grouping the maxima does not change them)
+        across.extend((0..nf[0] * nf[1]).map(|at| {
+            let (i, row) = (at % nf[0], at - at % nf[0]);
+            (i.saturating_sub(1)..(i + 2).min(nf[0])).fold(0.0f64, |m, ii| m.max(curv[row + ii]))
+        }));
         for j in 0..nf[1] {
             for i in 0..nf[0] {
                 let c = self.corners(i, j);
