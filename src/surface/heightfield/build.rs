@@ -24,6 +24,27 @@ impl HeightBounds {
         samples_per_cell: u32,
         height: impl Fn(f64, f64) -> Sample3,
     ) -> Result<HeightBounds, TryReserveError> {
+        Self::try_build_lattice(x, y, cells, samples_per_cell, |xs, ys, samples| {
+            for &py in ys {
+                for &px in xs {
+                    samples.push(height(px, py));
+                }
+            }
+        })
+    }
+
+    /// [`HeightBounds::try_build`] with the whole lattice sampled by `fill(xs, ys, samples)`:
+    /// it must append `[f, f_x, f_y]` at every `(xs[i], ys[j])`, row after row (`j` outer), to
+    /// the empty `samples` (which has room for them), as a lattice evaluator does
+    /// ([`crate::math::expr::ExprSet::eval_grid`]). The same bounds as `try_build` with the same
+    /// values.
+    pub fn try_build_lattice(
+        x: [f64; 2],
+        y: [f64; 2],
+        cells: [u32; 2],
+        samples_per_cell: u32,
+        fill: impl FnOnce(&[f64], &[f64], &mut Vec<Sample3>),
+    ) -> Result<HeightBounds, TryReserveError> {
         let n = [cells[0].max(1) as usize, cells[1].max(1) as usize];
         let k = samples_per_cell.max(1) as usize;
         let nf = [n[0] * k, n[1] * k];
@@ -33,9 +54,11 @@ impl HeightBounds {
         let samples = reserved((nf[0] + 1) * (nf[1] + 1))?;
         let curv = reserved(fine_cells)?;
         let bands = reserved(fine_cells)?;
-        let lattice = Lattice::sample(x, y, nf, height, samples);
+        let across = reserved(fine_cells)?;
+        let lattice = Lattice::sample(x, y, nf, fill, samples);
         let margin = CELL_MARGIN_RELATIVE * (x[1] - x[0]).abs().max((y[1] - y[0]).abs());
-        let bands = lattice.fine_bands(&lattice.curvature(fine, curv), fine, margin, bands);
+        let curv = lattice.curvature(fine, curv);
+        let bands = lattice.fine_bands(&curv, across, fine, margin, bands);
         let mut levels = mip_levels(
             Level {
                 n: nf,
@@ -98,21 +121,23 @@ fn finite(s: &Sample3) -> bool {
 }
 
 impl Lattice {
+    /// The lattice points' coordinates, then `fill` (see [`HeightBounds::try_build_lattice`]).
     fn sample(
         x: [f64; 2],
         y: [f64; 2],
         nf: [usize; 2],
-        height: impl Fn(f64, f64) -> Sample3,
+        fill: impl FnOnce(&[f64], &[f64], &mut Vec<Sample3>),
         mut samples: Vec<Sample3>,
     ) -> Lattice {
         let (sx, sy) = (nf[0] + 1, nf[1] + 1);
-        for j in 0..sy {
-            for i in 0..sx {
-                let px = x[0] + (x[1] - x[0]) * i as f64 / (sx - 1) as f64;
-                let py = y[0] + (y[1] - y[0]) * j as f64 / (sy - 1) as f64;
-                samples.push(height(px, py));
-            }
-        }
+        let xs: Vec<f64> = (0..sx)
+            .map(|i| x[0] + (x[1] - x[0]) * i as f64 / (sx - 1) as f64)
+            .collect();
+        let ys: Vec<f64> = (0..sy)
+            .map(|j| y[0] + (y[1] - y[0]) * j as f64 / (sy - 1) as f64)
+            .collect();
+        fill(&xs, &ys, &mut samples);
+        assert_eq!(samples.len(), sx * sy, "one sample per lattice point");
         Lattice { samples, nf }
     }
 
@@ -152,24 +177,30 @@ impl Lattice {
 
     /// The band of every fine cell, row by row, with its Hessian bound `kappa` taken from the
     /// curvature `curv` of the cell and its eight neighbours, times [`KAPPA_SAFETY`].
-    /// `bands` is empty, with room for them.
+    /// `bands` and `across` (the curvatures' maxima along rows) are empty, with room for them.
     fn fine_bands(
         &self,
         curv: &[f64],
+        mut across: Vec<f64>,
         fine: DVec2,
         margin: f64,
         mut bands: Vec<Band>,
     ) -> Vec<Band> {
         let nf = self.nf;
         let diag = fine.length();
+        // the largest curvature of each cell and its left and right neighbours, then of three
+        // such rows: the 3 x 3 neighbourhood's (`max` passes over NaN and the curvatures are
+        // never negative zero, so grouping the maxima does not change them)
+        across.extend((0..nf[0] * nf[1]).map(|at| {
+            let (i, row) = (at % nf[0], at - at % nf[0]);
+            (i.saturating_sub(1)..(i + 2).min(nf[0])).fold(0.0f64, |m, ii| m.max(curv[row + ii]))
+        }));
         for j in 0..nf[1] {
             for i in 0..nf[0] {
                 let c = self.corners(i, j);
                 let mut kappa = 0.0f64;
                 for jj in j.saturating_sub(1)..(j + 2).min(nf[1]) {
-                    for ii in i.saturating_sub(1)..(i + 2).min(nf[0]) {
-                        kappa = kappa.max(curv[jj * nf[0] + ii]);
-                    }
+                    kappa = kappa.max(across[jj * nf[0] + i]);
                 }
                 kappa *= KAPPA_SAFETY;
                 if !c.iter().all(finite) || !kappa.is_finite() {
