@@ -1,11 +1,15 @@
 //! Slide-method ray casting: rays per second on one core and the largest hit error, per surface
 //! and intersection method, against a reference converged to adjacent doubles.
 //!
-//! `cargo run --release --example ray_table` prints the README's table. Timings are medians of
-//! 7 runs over the same 256 x 256 slide grid (65 536 rays), one thread.
+//! `cargo run --release --example ray_table` prints the README's table. Timings are the median
+//! CPU time of the casting thread (`/proc/thread-self/schedstat`, so waiting on a loaded machine
+//! does not count) over 7 runs of the same 256 x 256 slide grid (65 536 rays), one thread.
+//! `ray_table rates [ROUNDS] [SURFACE/METHOD ...]` prints only the rates (no reference hits,
+//! which take most of the full table's time), medians of `ROUNDS` runs (default 15), of the
+//! cases named (all when none is, e.g. `graph/robust torus/exact`): quick enough to interleave
+//! with another build's binary.
 
 use std::path::Path;
-use std::time::Instant;
 
 use glam::DVec2;
 use slidecast::geom::Ray;
@@ -13,6 +17,39 @@ use slidecast::scene::parse_scene;
 use slidecast::surface::{IntersectMethod, PosedSurface};
 
 const SCENE: &str = include_str!("../benches/ray_scene.toml");
+
+/// CPU time this thread has run, in seconds (Linux's schedstat: nanoseconds on the CPU first).
+fn thread_cpu_seconds() -> f64 {
+    let text = std::fs::read_to_string("/proc/thread-self/schedstat").expect("schedstat");
+    let ns: u64 = text
+        .split_whitespace()
+        .next()
+        .and_then(|v| v.parse().ok())
+        .expect("schedstat's first field");
+    ns as f64 * 1e-9
+}
+
+/// Median rate, in M rays/s of CPU time, of `rounds` casts of `rays` on `s` by `m`, and the hits
+/// of the last one.
+fn time_casts(
+    s: &PosedSurface,
+    rays: &[Ray],
+    m: IntersectMethod,
+    rounds: usize,
+) -> (f64, Vec<Option<glam::DVec3>>) {
+    let mut times = Vec::new();
+    let mut hits = Vec::new();
+    for _ in 0..rounds {
+        let start = thread_cpu_seconds();
+        hits = rays
+            .iter()
+            .map(|r| s.cast_ray(r, (1.0, f64::INFINITY), m).map(|h| h.at.point))
+            .collect();
+        times.push(thread_cpu_seconds() - start);
+    }
+    times.sort_by(f64::total_cmp);
+    (rays.len() as f64 / times[rounds / 2] / 1e6, hits)
+}
 
 /// The first root of `g` on the fine bracket `[t0, t1]`, bisected to adjacent doubles.
 fn bisect(g: &dyn Fn(f64) -> f64, mut a: f64, mut b: f64) -> f64 {
@@ -127,6 +164,26 @@ fn main() {
             ],
         ),
     ];
+    let args: Vec<String> = std::env::args().skip(1).collect();
+    if args.first().map(String::as_str) == Some("rates") {
+        let rounds = args
+            .get(1)
+            .and_then(|v| v.parse().ok())
+            .unwrap_or(15usize)
+            .max(1);
+        let wanted = &args[2.min(args.len())..];
+        for (name, index, _, methods) in cases {
+            for &m in methods {
+                let case = format!("{name}/{}", m.name());
+                if !wanted.is_empty() && !wanted.contains(&case) {
+                    continue;
+                }
+                let (rate, _) = time_casts(&pose.surfaces[index], &rays, m, rounds);
+                println!("{name} {} {rate:.3}", m.name());
+            }
+        }
+        return;
+    }
     println!(
         "| surface | method | M rays/s (1 core) | hits | largest hit error / scene size | misses vs reference |"
     );
@@ -139,18 +196,7 @@ fn main() {
             .map(|r| reference(s, r, implicit).map(|t| r.at(t)))
             .collect();
         for &m in methods {
-            let mut times = Vec::new();
-            let mut hits = Vec::new();
-            for _ in 0..7 {
-                let start = Instant::now();
-                hits = rays
-                    .iter()
-                    .map(|r| s.cast_ray(r, (1.0, f64::INFINITY), m).map(|h| h.at.point))
-                    .collect();
-                times.push(start.elapsed().as_secs_f64());
-            }
-            times.sort_by(f64::total_cmp);
-            let rate = rays.len() as f64 / times[3] / 1e6;
+            let (rate, hits) = time_casts(s, &rays, m, 7);
             let mut worst: f64 = 0.0;
             let mut disagree = 0;
             for (h, r) in hits.iter().zip(&refs) {

@@ -21,7 +21,7 @@ use super::implicit::{IntersectMethod, march_2003, newton_2003, robust_first_roo
 use super::{
     LocalSurface, PatchPoint, RayHit, SurfaceParam, SurfacePoint, Tessellation, grid_patch,
 };
-use crate::geom::poly::first_root_in;
+use crate::geom::poly::{first_root_bracketed, first_root_in};
 use crate::geom::{Aabb, Ray, basis_around};
 
 /// Casts by an implicit equation with one of the sampled methods (`Exact` is the caller's).
@@ -222,6 +222,23 @@ impl Torus {
             if v < 0.0 { v + TAU } else { v },
         )
     }
+    /// The parameter of a point on the torus and the normal there: `eval_patch`'s normal
+    /// `cos v (cos u e1 + sin u e2) + sin v a` with the cosines and sines taken from the point
+    /// itself (the ratios that define `u` and `v`) instead of from the angles.
+    fn param_and_normal(&self, p: DVec3) -> (DVec2, DVec3) {
+        let uv = Torus::param_of(self, p);
+        let q = p - self.center;
+        let (x, y, z) = (q.dot(self.e1), q.dot(self.e2), q.dot(self.axis));
+        let ring = (x * x + y * y).sqrt();
+        let rho = ring - self.major;
+        let tube = (rho * rho + z * z).sqrt();
+        if !(ring > 0.0 && tube > 0.0) {
+            // on the axis or the tube's centre line: the angles' own cosines and sines
+            return (uv, self.eval_patch(0, uv).map_or(self.axis, |e| e.normal));
+        }
+        let radial = (self.e1 * x + self.e2 * y) / ring;
+        (uv, radial * (rho / tube) + self.axis * (z / tube))
+    }
     /// `F` and its gradient.
     fn implicit_gradient(&self, p: DVec3) -> (f64, DVec3) {
         let q = p - self.center;
@@ -249,6 +266,36 @@ impl Torus {
             (t, value, grad) = (next, v, g);
         }
         t
+    }
+
+    /// The part of `range` where the ray is inside the torus's box, its slab `|q.a| <= r` and
+    /// its sphere `|q| <= R + r`, each widened by `1e-9` of the box's diagonal: finite (for a
+    /// ray that moves), and every root of the torus equation in `range` lies in it.
+    fn clip(&self, ray: &Ray, range: (f64, f64)) -> Option<(f64, f64)> {
+        let b = self.local_bounds();
+        let margin = 1e-9 * b.diagonal();
+        let (mut t0, mut t1) = b.expanded(margin).ray_interval(ray, range)?;
+        let q = ray.origin - self.center;
+        let (qa, da) = (q.dot(self.axis), ray.dir.dot(self.axis));
+        let h = self.minor + margin;
+        if da != 0.0 {
+            let (s0, s1) = ((-h - qa) / da, (h - qa) / da);
+            t0 = t0.max(s0.min(s1));
+            t1 = t1.min(s0.max(s1));
+        }
+        // |q + t d|^2 = rho^2: t = (-qd -+ sqrt(qd^2 - dd (qq - rho^2))) / dd
+        let rho = self.major + self.minor + margin;
+        let (dd, qd) = (ray.dir.length_squared(), q.dot(ray.dir));
+        let disc = qd * qd - dd * (q.length_squared() - rho * rho);
+        if disc < 0.0 {
+            return None;
+        }
+        let root = disc.sqrt();
+        if dd > 0.0 {
+            t0 = t0.max((-qd - root) / dd);
+            t1 = t1.min((-qd + root) / dd);
+        }
+        (t0 <= t1).then_some((t0, t1))
     }
 
     /// Coefficients (highest first) of the torus equation along the ray, `F(o + t d)`.
@@ -293,7 +340,8 @@ impl LocalSurface for Torus {
         method: IntersectMethod,
     ) -> Option<RayHit> {
         let t = if method == IntersectMethod::Exact {
-            self.polish(ray, first_root_in(self.ray_quartic(ray), range.0, range.1)?)
+            let (t0, t1) = self.clip(ray, range)?;
+            self.polish(ray, first_root_bracketed(self.ray_quartic(ray), t0, t1)?)
         } else {
             cast_by_implicit(
                 ray,
@@ -305,7 +353,15 @@ impl LocalSurface for Torus {
             )?
         };
         let point = ray.at(t);
-        hit_at(self, t, point, 0, self.param_of(point))
+        let (uv, normal) = self.param_and_normal(point);
+        Some(RayHit {
+            t,
+            at: SurfacePoint {
+                point,
+                normal,
+                param: SurfaceParam::Patch { patch: 0, uv },
+            },
+        })
     }
     fn eval_patch(&self, _patch: u32, uv: DVec2) -> Option<PatchPoint> {
         let (su, cu) = uv.x.sin_cos();

@@ -25,7 +25,7 @@ use super::{
     LocalSurface, PatchJet, PatchPoint, RayHit, SurfaceParam, SurfacePoint, Tessellation,
     grid_patch,
 };
-use crate::geom::poly::first_root_in;
+use crate::geom::poly::{first_root_bracketed, solve_cubic};
 use crate::geom::{Aabb, Ray};
 use crate::math::expr::{Expr, ExprSet, LANES};
 use crate::math::interval::Interval;
@@ -250,7 +250,29 @@ pub struct QuarticGraph {
     pub d: f64,
     x: [f64; 2],
     y: [f64; 2],
+    /// Least and greatest height over the domain (from the critical points, widened by
+    /// [`QUARTIC_Z_MARGIN_RELATIVE`]), the exact cast's clip.
+    z: [f64; 2],
     cells: HeightBounds,
+}
+
+/// The exact cast clips rays to the quartic graph's height range widened by this fraction of
+/// the range and the domain's size (covers the rounding of the extreme values).
+pub const QUARTIC_Z_MARGIN_RELATIVE: f64 = 1e-9;
+
+/// Least and greatest value of [`poly4`] over `[s0, s1]`: at the ends and the derivative's
+/// real roots between them.
+fn poly4_range(c: &[f64; 4], s: [f64; 2]) -> [f64; 2] {
+    let roots = solve_cubic(4.0 * c[0], 3.0 * c[1], 2.0 * c[2], c[3]);
+    let mut r = [f64::INFINITY, f64::NEG_INFINITY];
+    for v in s
+        .into_iter()
+        .chain(roots.iter().copied().filter(|v| *v > s[0] && *v < s[1]))
+    {
+        let h = poly4(c, v).0;
+        r = [r[0].min(h), r[1].max(h)];
+    }
+    r
 }
 
 /// Interval bounds of [`poly4`] over `s` (each power bounded on its own: valid, if loose).
@@ -322,12 +344,17 @@ impl QuarticGraph {
                 let ((hx, dx), (hy, dy)) = (poly4(&cx, px), poly4(&cy, py));
                 [hx + hy + d, dx, dy]
             })?;
+        let (hx, hy) = (poly4_range(&cx, x), poly4_range(&cy, y));
+        let z = [hx[0] + hy[0] + d, hx[1] + hy[1] + d];
+        let size = (z[1] - z[0]) + (x[1] - x[0]) + (y[1] - y[0]) + z[0].abs().max(z[1].abs());
+        let margin = QUARTIC_Z_MARGIN_RELATIVE * size;
         Ok(QuarticGraph {
             cx,
             cy,
             d,
             x,
             y,
+            z: [z[0] - margin, z[1] + margin],
             cells,
         })
     }
@@ -383,14 +410,15 @@ impl LocalSurface for QuarticGraph {
         method: IntersectMethod,
     ) -> Option<RayHit> {
         let (t, grad) = if method == IntersectMethod::Exact {
-            // The domain's vertical prism is convex: clip the ray to it, then the first root is
-            // the first hit.
+            // The domain's box between the height range is convex: clip the ray to it, then
+            // the first root is the first hit (isolated by the second derivative's roots where
+            // the clipped interval is finite, by the careful solver behind it otherwise).
             let prism = Aabb::new(
-                DVec3::new(self.x[0], self.y[0], f64::NEG_INFINITY),
-                DVec3::new(self.x[1], self.y[1], f64::INFINITY),
+                DVec3::new(self.x[0], self.y[0], self.z[0]),
+                DVec3::new(self.x[1], self.y[1], self.z[1]),
             );
             let (t0, t1) = prism.ray_interval(ray, range)?;
-            let t = first_root_in(self.ray_quartic(ray), t0, t1)
+            let t = first_root_bracketed(self.ray_quartic(ray), t0, t1)
                 .filter(|t| *t > range.0 && *t < range.1)?;
             (t, None)
         } else {
@@ -447,6 +475,7 @@ fn graph_point(uv: DVec2, z: f64, gradient: DVec2) -> PatchPoint {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::geom::poly::first_root_in;
 
     #[test]
     fn quartic_exact_matches_robust_and_lies_on_the_graph() {

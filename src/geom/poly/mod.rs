@@ -114,8 +114,9 @@
 //! ([`solve_cubic`], the depressed cubic's dominant root, deflation), `quartic` (the resolvent
 //! root, the LDLᵀ factorization and its Newton refinement, each factor's roots), `driver`
 //! ([`solve_quartic`], [`first_root_in`], scaling, the FMA/Dekker choice), `polish` (root
-//! polishing) and `exact` (error-free sums and products, compensated Horner, exact powers of
-//! two).
+//! polishing), `exact` (error-free sums and products, compensated Horner, exact powers of
+//! two) and `bracket` ([`first_root_bracketed`], the ray casts' cheap first root on a finite
+//! interval, isolated by the second derivative's roots, with [`first_root_in`] behind it).
 //!
 //! # Performance notes
 //!
@@ -134,6 +135,7 @@
 // `!(x < y)` is used on purpose throughout: it is true for NaN, which must take the safe branch.
 #![allow(clippy::neg_cmp_op_on_partial_ord)]
 
+mod bracket;
 mod cubic;
 mod driver;
 mod exact;
@@ -145,6 +147,7 @@ mod roots;
 #[cfg(test)]
 mod tests;
 
+pub use bracket::{BRACKET_MAX_STEPS, BRACKET_ROOT_REL, BRACKET_SIGN_MARGIN, first_root_bracketed};
 pub use cubic::solve_cubic;
 pub use driver::{first_root_in, solve_quartic};
 pub use quadratic::solve_quadratic;
