@@ -7,13 +7,15 @@
 //!   measured there (`random_coefficients_vs_double_double_reference`, run with `--nocapture`).
 //! * `quartic_torus_rays`: ray–torus quartics (typical ray-casting input: 0, 2 or 4 real roots),
 //!   `first_root_in` on `(1, ∞)` and on the bounded `(1, 6)`.
+//! * `first_root_bracketed` (the ray casts' cheap path, `src/geom/poly/bracket.rs`) on the
+//!   bounded intervals: `(1, 6)` for the torus rays, `(−1, 1)` for the random set.
 //!
 //! Run: `cargo bench --bench quartic -- --warm-up-time 1 --measurement-time 3`.
 //! Criterion reports the time per iteration over the whole set; divide by `SET_LEN` (the
 //! "thrpt" line gives solves per second directly).
 
 use criterion::{Criterion, Throughput, criterion_group, criterion_main};
-use slidecast::geom::poly::{first_root_in, solve_quartic};
+use slidecast::geom::poly::{first_root_bracketed, first_root_in, solve_quartic};
 use std::hint::black_box;
 
 mod sets;
@@ -56,6 +58,19 @@ fn bench_set(c: &mut Criterion, name: &str, set: &[[f64; 5]], intervals: &[(&str
                 black_box(acc)
             })
         });
+        if !hi.is_finite() {
+            continue; // the bracketed solver hands infinite intervals to first_root_in
+        }
+        group.bench_function(format!("slidecast_first_root_bracketed_{iname}"), |b| {
+            b.iter(|| {
+                let mut acc = 0.0;
+                for q in set {
+                    let q = black_box(*q);
+                    acc += first_root_bracketed(q, lo, hi).unwrap_or(-1.0);
+                }
+                black_box(acc)
+            })
+        });
     }
     group.finish();
 }
@@ -65,7 +80,7 @@ fn bench_quartic(c: &mut Criterion) {
         c,
         "quartic_random_set",
         &sets::random_set(),
-        &[("0_inf", 0.0, f64::INFINITY)],
+        &[("0_inf", 0.0, f64::INFINITY), ("m1_1", -1.0, 1.0)],
     );
     bench_set(
         c,
