@@ -186,6 +186,10 @@ pub struct Torus {
     pub minor: f64,
     e1: DVec3,
     e2: DVec3,
+    /// The exact cast's clip: the box widened by `margin` (fixed at construction).
+    clip_box: Aabb,
+    /// `1e-9` of the box's diagonal.
+    margin: f64,
 }
 
 impl Torus {
@@ -194,14 +198,20 @@ impl Torus {
     pub fn new(center: DVec3, axis: DVec3, major: f64, minor: f64) -> Torus {
         let axis = axis.normalize();
         let (e1, e2) = basis_around(axis);
-        Torus {
+        let mut t = Torus {
             center,
             axis,
             major,
             minor,
             e1,
             e2,
-        }
+            clip_box: Aabb::new(center, center),
+            margin: 0.0,
+        };
+        let b = t.local_bounds();
+        t.margin = 1e-9 * b.diagonal();
+        t.clip_box = b.expanded(t.margin);
+        t
     }
     fn implicit(&self, p: DVec3) -> f64 {
         let q = p - self.center;
@@ -272,14 +282,14 @@ impl Torus {
     /// its sphere `|q| <= R + r`, each widened by `1e-9` of the box's diagonal: finite (for a
     /// ray that moves), and every root of the torus equation in `range` lies in it.
     fn clip(&self, ray: &Ray, range: (f64, f64)) -> Option<(f64, f64)> {
-        let b = self.local_bounds();
-        let margin = 1e-9 * b.diagonal();
-        let (mut t0, mut t1) = b.expanded(margin).ray_interval(ray, range)?;
+        let margin = self.margin;
+        let (mut t0, mut t1) = self.clip_box.ray_interval(ray, range)?;
         let q = ray.origin - self.center;
         let (qa, da) = (q.dot(self.axis), ray.dir.dot(self.axis));
         let h = self.minor + margin;
         if da != 0.0 {
-            let (s0, s1) = ((-h - qa) / da, (h - qa) / da);
+            let inv = 1.0 / da;
+            let (s0, s1) = ((-h - qa) * inv, (h - qa) * inv);
             t0 = t0.max(s0.min(s1));
             t1 = t1.min(s0.max(s1));
         }
@@ -292,8 +302,9 @@ impl Torus {
         }
         let root = disc.sqrt();
         if dd > 0.0 {
-            t0 = t0.max((-qd - root) / dd);
-            t1 = t1.min((-qd + root) / dd);
+            let inv = 1.0 / dd;
+            t0 = t0.max((-qd - root) * inv);
+            t1 = t1.min((-qd + root) * inv);
         }
         (t0 <= t1).then_some((t0, t1))
     }

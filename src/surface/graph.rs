@@ -296,23 +296,18 @@ fn poly4(c: &[f64; 4], s: f64) -> (f64, f64) {
     (v, d)
 }
 
-/// Coefficients, lowest order first, of `sum_i c[i] (a + b t)^(4-i)` as a polynomial in `t`.
+/// Coefficients, lowest order first, of `sum_i c[i] (a + b t)^(4-i)` as a polynomial in `t`:
+/// the Taylor coefficients `P^(k)(a) b^k / k!` (each a Horner sum in `a`).
 fn compose_linear(c: &[f64; 4], a: f64, b: f64) -> [f64; 5] {
-    const BINOM: [[f64; 5]; 5] = [
-        [1.0, 0.0, 0.0, 0.0, 0.0],
-        [1.0, 1.0, 0.0, 0.0, 0.0],
-        [1.0, 2.0, 1.0, 0.0, 0.0],
-        [1.0, 3.0, 3.0, 1.0, 0.0],
-        [1.0, 4.0, 6.0, 4.0, 1.0],
-    ];
-    let mut out = [0.0; 5];
-    for (i, &ci) in c.iter().enumerate() {
-        let k = 4 - i;
-        for j in 0..=k {
-            out[j] += ci * BINOM[k][j] * a.powi((k - j) as i32) * b.powi(j as i32);
-        }
-    }
-    out
+    let [c4, c3, c2, c1] = *c;
+    let b2 = b * b;
+    [
+        (((c4 * a + c3) * a + c2) * a + c1) * a,
+        (((4.0 * c4 * a + 3.0 * c3) * a + 2.0 * c2) * a + c1) * b,
+        ((6.0 * c4 * a + 3.0 * c3) * a + c2) * b2,
+        (4.0 * c4 * a + c3) * (b2 * b),
+        c4 * (b2 * b2),
+    ]
 }
 
 impl QuarticGraph {
