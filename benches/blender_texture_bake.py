@@ -1,6 +1,6 @@
 # Blender 3.4 Cycles bake of a projector's slide into a 200 x 200-quad sheet's UV texture:
 # UV Project modifier onto a second UV map, an emission material through it, EMIT bake into a
-# same-size image, one thread, 1 sample. Prints BAKE_SECONDS (wall) and BAKE_CPU_SECONDS (the
+# same-size image, one thread, 1 sample, no denoising. Prints BAKE_SECONDS (wall) and BAKE_CPU_SECONDS (the
 # process's user + sys time over the bake alone).
 #   blender -b --factory-startup --python benches/blender_texture_bake.py -- SIZE \
 #       [--quads N] [--slide PNG] [--out PNG]
@@ -58,6 +58,10 @@ sc = bpy.context.scene
 sc.render.engine = 'CYCLES'
 sc.cycles.device = 'CPU'
 sc.cycles.samples = 1
+# Cycles denoises by default; this Blender is built without OpenImageDenoiser, and with
+# denoising on the bake "succeeds" but leaves the image black (seen in earlier runs).
+sc.cycles.use_denoising = False
+bpy.context.view_layer.cycles.use_denoising = False
 sc.render.threads_mode = 'FIXED'
 sc.render.threads = 1
 bpy.context.view_layer.objects.active = obj
@@ -66,6 +70,15 @@ t, c = time.time(), time.process_time()
 bpy.ops.object.bake(type='EMIT')
 print("BAKE_SECONDS", time.time() - t)
 print("BAKE_CPU_SECONDS", time.process_time() - c)
+# fail loudly on a bake that did not happen: the slide must light part of the sheet
+baked = list(target.image.pixels)
+npx = len(baked) // 4
+lit = sum(1 for k in range(npx) if max(baked[4 * k:4 * k + 3]) > 0.0)
+mean = 255.0 * sum(baked[0::4]) / npx
+print("BLENDER_IMAGE lit %d of %d texels, mean red %.2f (8-bit)" % (lit, npx, mean))
+if lit < npx // 50:
+    print("BLENDER_BAKE_BLACK: the baked image is (nearly) black", file=sys.stderr)
+    sys.exit(1)
 if out_path:
     img = target.image
     img.filepath_raw = out_path
@@ -140,5 +153,3 @@ if ours_path:
                 diffs.append(abs(bp[k + ch] - op[k + ch]) * 255.0)
     print("UV_ERROR_SLIDE_TEXELS max %.3f mean %.3f over %d lit texels" % (max(errs), sum(errs) / len(errs), len(errs)))
     print("IMAGE_DIFF_8BIT max %.1f mean %.2f" % (max(diffs), sum(diffs) / len(diffs)))
-    # a black bake (seen with Blender 3.4 headless here) makes the difference meaningless
-    print("BLENDER_IMAGE_MEAN_8BIT %.2f" % (255.0 * sum(bp[0::4]) / (len(bp) / 4)))
