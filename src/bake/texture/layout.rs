@@ -277,27 +277,32 @@ impl ParamLayout<'_> {
     pub fn band(&self, row: u32, grid: Grid, need: &[bool], out: &mut [Option<SampleHit>]) {
         let n = grid.samples as usize;
         let width = grid.row_samples();
-        let du = (self.u[1] - self.u[0]) / width as f64;
-        let dv = -(self.v[1] - self.v[0]) / (grid.height as usize * n) as f64;
         let texels = grid.width as usize;
         let needed = (0..texels).filter(|&x| need.is_empty() || need[x]);
         for (x, j, i) in
             needed.flat_map(|x| (0..n).flat_map(move |j| (0..n).map(move |i| (x, j, i))))
         {
             let (sx, sy) = (x * n + i, row as usize * n + j);
-            let uv = grid.uv(sx, sy);
-            out[j * width + sx] = self
-                .surface
-                .eval_patch(0, self.param(uv))
-                .map(|p| SampleHit {
-                    point: p.point,
-                    normal: p.normal,
-                    dpdx: p.du * du,
-                    dpdy: p.dv * dv,
-                    part: 0,
-                    uv,
-                });
+            out[j * width + sx] = self.hit_at(grid, sx, sy);
         }
+    }
+
+    /// The hit of sample `(sx, sy)` of `grid` (`None` where the patch does not evaluate).
+    pub fn hit_at(&self, grid: Grid, sx: usize, sy: usize) -> Option<SampleHit> {
+        let n = grid.samples as usize;
+        let du = (self.u[1] - self.u[0]) / grid.row_samples() as f64;
+        let dv = -(self.v[1] - self.v[0]) / (grid.height as usize * n) as f64;
+        let uv = grid.uv(sx, sy);
+        self.surface
+            .eval_patch(0, self.param(uv))
+            .map(|p| SampleHit {
+                point: p.point,
+                normal: p.normal,
+                dpdx: p.du * du,
+                dpdy: p.dv * dv,
+                part: 0,
+                uv,
+            })
     }
 }
 

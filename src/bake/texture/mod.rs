@@ -39,7 +39,7 @@ use crate::scene::TextureBlend;
 use composite::{Base, composite};
 use filter::Srgb8Lut;
 use layout::{Grid, Layout, SampleHit};
-use sample::TexProjector;
+use sample::{AffineRow, TexProjector};
 
 /// Everything one texture bake needs.
 pub struct TextureInput<'a> {
@@ -149,15 +149,17 @@ struct TileOut<'a> {
 
 /// The texels of row `row` whose centres may be lit: those in some projector's
 /// [`TexProjector::maybe_lit`] range on a plane (affine rows); all of them elsewhere.
-fn maybe_lit(input: &TextureInput, row: u32, mask: &mut [bool]) {
+/// On a plane, also each projector's [`AffineRow`] where every projector has one (no shadow
+/// rays to cast), so the centres are lit from the rows' linear forms.
+fn maybe_lit(input: &TextureInput, row: u32, mask: &mut [bool]) -> Option<Vec<AffineRow>> {
     let grid = input.grid;
     let line = match &input.layout {
-        Layout::Param(p) => p.row_line(row, grid.width, grid.height),
+        Layout::Param(p) => p.row_line(row, grid.width, grid.height).map(|l| (p, l)),
         Layout::Mesh(_) => None,
     };
-    let Some((origin, step)) = line else {
+    let Some((layout, (origin, step))) = line else {
         mask.fill(true);
-        return;
+        return None;
     };
     mask.fill(false);
     for p in &input.projectors {
@@ -165,6 +167,13 @@ fn maybe_lit(input: &TextureInput, row: u32, mask: &mut [bool]) {
             mask[lo..=hi].fill(true);
         }
     }
+    let one = Grid { samples: 1, ..grid };
+    let hit = layout.hit_at(one, 0, row as usize)?;
+    input
+        .projectors
+        .iter()
+        .map(|p| p.affine_row(origin, step, hit.normal, hit.dpdx, hit.dpdy))
+        .collect()
 }
 
 /// The texel-centre pass over row `row`: each texel's centre as one sample of a texture with
@@ -181,8 +190,10 @@ fn centre_row(
         samples: 1,
         ..input.grid
     };
-    maybe_lit(input, row, mask);
-    input.layout.band(row, grid, mask, hits);
+    let affine = maybe_lit(input, row, mask);
+    if affine.is_none() {
+        input.layout.band(row, grid, mask, hits);
+    }
     let step = DVec2::new(1.0 / f64::from(grid.width), 1.0 / f64::from(grid.height));
     let mut lights = Vec::with_capacity(input.projectors.len());
     let dark = vec![None; input.projectors.len()];
@@ -204,22 +215,30 @@ fn centre_row(
             out.push(uniform.unwrap_or_else(|| unlit(x)));
             continue;
         }
-        let Some(hit) = hit else {
-            out.push(Centre::default());
-            continue;
-        };
         lights.clear();
-        for p in &input.projectors {
-            lights.push(p.light(hit, input.filter, rays));
-        }
+        let (part, uv) = if let Some(rows) = &affine {
+            for (p, r) in input.projectors.iter().zip(rows) {
+                lights.push(p.light_affine(r, x, input.filter));
+            }
+            (0, grid.uv(x, row as usize))
+        } else {
+            let Some(hit) = hit else {
+                out.push(Centre::default());
+                continue;
+            };
+            for p in &input.projectors {
+                lights.push(p.light(hit, input.filter, rays));
+            }
+            (hit.part, hit.uv)
+        };
         let lit = lights
             .iter()
             .enumerate()
             .fold(0u64, |m, (k, l)| m | (u64::from(l.is_some()) << (k % 64)));
-        let base = input.base.at(hit.part, hit.uv, step);
+        let base = input.base.at(part, uv, step);
         out.push(Centre {
             on: true,
-            part: hit.part,
+            part,
             lit,
             colour: composite(input.blend, input.ambient, base, &lights).map(|c| c as f32),
             footprint: lights

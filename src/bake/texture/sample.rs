@@ -33,6 +33,24 @@ pub struct TexProjector<'a> {
     same_point: f64,
 }
 
+/// One projector's linear forms along an affine row of texel centres ([`TexProjector::affine_row`]).
+#[derive(Clone, Copy, Debug)]
+pub struct AffineRow {
+    /// `p - L` at texel 0, and its change per texel.
+    d0: DVec3,
+    step: DVec3,
+    /// Homogeneous slide coordinates `(u W, v W, W)` at texel 0, and their change per texel.
+    h0: DVec3,
+    dh: DVec3,
+    /// Their change per sample step along the grid's `x` and `y`.
+    ex: DVec3,
+    ey: DVec3,
+    /// `|LM|`.
+    num: f64,
+    /// The surface's unit normal.
+    normal: DVec3,
+}
+
 /// The light one projector puts on one sample.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Light {
@@ -145,6 +163,87 @@ impl<'a> TexProjector<'a> {
         let s = f.plane_distance(self.input.light) / den;
         let dq = (e - d * (f.forward.dot(e) / den)) * s;
         DVec2::new(dq.dot(f.right) / f.width, -dq.dot(f.up) / f.height) * self.image.size()
+    }
+
+    /// This projector's linear forms along an affine row of texel centres (a plane: the centre
+    /// of texel `x` at `origin + x step`, one `normal` and sample Jacobian `dpdx`, `dpdy`), for
+    /// [`Self::light_affine`]; `None` where a point's light needs more than the forms (a shadow
+    /// ray, or a lamp not in front of the slide plane).
+    pub fn affine_row(
+        &self,
+        origin: DVec3,
+        step: DVec3,
+        normal: DVec3,
+        dpdx: DVec3,
+        dpdy: DVec3,
+    ) -> Option<AffineRow> {
+        let unshadowed = !self.input.shadows || self.single_hit.is_some() || self.flat;
+        let f = &self.input.frame;
+        let l = self.input.light;
+        let num = f.plane_distance(l);
+        if !unshadowed || !(num > 0.0) {
+            return None;
+        }
+        let lc = l - f.center;
+        let kx = f.forward * (lc.dot(f.right) / f.width + 0.5) + f.right * (num / f.width);
+        let ky = f.forward * (0.5 - lc.dot(f.up) / f.height) - f.up * (num / f.height);
+        let forms = |e: DVec3| DVec3::new(kx.dot(e), ky.dot(e), f.forward.dot(e));
+        let d0 = origin - l;
+        Some(AffineRow {
+            d0,
+            step,
+            h0: forms(d0),
+            dh: forms(step),
+            ex: forms(dpdx),
+            ey: forms(dpdy),
+            num,
+            normal,
+        })
+    }
+
+    /// The light at texel `x` of an affine row ([`Self::affine_row`]): the same rules as
+    /// [`Self::light`], from the row's linear forms (the homogeneous slide coordinates
+    /// `(u W, v W, W)` of the point, one division each for `u` and `v`), so no surface evaluation
+    /// and no central projection per point; the results agree with [`Self::light`]'s to rounding.
+    pub fn light_affine(&self, row: &AffineRow, x: usize, filter: bool) -> Option<Light> {
+        let xf = x as f64;
+        let w = row.h0.z + row.dh.z * xf;
+        if !(w > 0.0) || !(row.num / w <= 1.0) {
+            return None;
+        }
+        let u = (row.h0.x + row.dh.x * xf) / w;
+        let v = (row.h0.y + row.dh.y * xf) / w;
+        if !(0.0..=1.0).contains(&u) || !(0.0..=1.0).contains(&v) {
+            return None;
+        }
+        let d = row.d0 + row.step * xf;
+        let len = d.length();
+        let cos = if len > 0.0 {
+            (d.dot(row.normal) / len).abs()
+        } else {
+            0.0
+        };
+        let b = self.input.brightness;
+        let g = (b + cos * (1.0 - b)).clamp(0.0, 1.0);
+        let size = self.image.size();
+        let fx = DVec2::new(row.ex.x - u * row.ex.z, row.ex.y - v * row.ex.z) / w * size;
+        let fy = DVec2::new(row.ey.x - u * row.ey.z, row.ey.y - v * row.ey.z) / w * size;
+        let footprint = fx.length().max(fy.length());
+        let uv = DVec2::new(u, v);
+        let colour = if filter {
+            self.image.sample(uv, footprint)
+        } else {
+            self.image.sample_unfiltered(uv)
+        };
+        Some(Light {
+            g,
+            colour,
+            footprint: if footprint.is_finite() {
+                footprint
+            } else {
+                0.0
+            },
+        })
     }
 
     /// The light at `hit`, or `None` where it is not lit; `filter` false samples the picture
