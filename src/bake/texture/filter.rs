@@ -96,6 +96,17 @@ impl Default for Srgb8Lut {
     }
 }
 
+/// `x.floor()`, without the library call the baseline x86-64 target makes of it (no SSE4.1
+/// rounding instruction): by truncation where that is exact (`|x| < 2^52`), else the library.
+fn floor(x: f64) -> f64 {
+    if x.abs() < 4.0e15 {
+        let t = x as i64 as f64;
+        if t > x { t - 1.0 } else { t }
+    } else {
+        x.floor()
+    }
+}
+
 /// How sampling outside 0..1 is answered.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Wrap {
@@ -154,7 +165,7 @@ impl LinearImage {
     pub fn bilinear(&self, uv: DVec2, wrap: Wrap) -> [f64; 4] {
         let x = uv.x * self.width as f64 - 0.5;
         let y = uv.y * self.height as f64 - 0.5;
-        let (x0, y0) = (x.floor(), y.floor());
+        let (x0, y0) = (floor(x), floor(y));
         let (fx, fy) = (x - x0, y - y0);
         let (x0, y0) = (x0 as i64, y0 as i64);
         let (w, h) = (self.width as i64, self.height as i64);
@@ -272,6 +283,31 @@ mod tests {
 
     /// The table answers what the function does: at random values, at every code's boundary
     /// and the floats beside it, and outside 0..1.
+    /// The fast floor is the library's at integers, beside them, at random and huge values.
+    #[test]
+    fn floor_is_the_library_floor() {
+        let mut rng = crate::math::rng::SplitMix64::new(11);
+        let mut xs = vec![
+            0.0,
+            -0.0,
+            1.0,
+            -1.0,
+            4.0e15,
+            -4.0e15,
+            1e300,
+            -1e300,
+            f64::NAN,
+        ];
+        for _ in 0..100_000 {
+            let x = (rng.unit() - 0.5) * 2f64.powi((rng.next_u64() % 60) as i32);
+            xs.extend([x, x.floor(), x.floor().next_up(), x.floor().next_down()]);
+        }
+        for x in xs {
+            let (a, b) = (floor(x), x.floor());
+            assert!(a == b || (a.is_nan() && b.is_nan()), "{x}: {a} {b}");
+        }
+    }
+
     #[test]
     fn srgb8_table_equals_the_function() {
         let lut = Srgb8Lut::new();

@@ -116,10 +116,9 @@ struct Centre {
     footprint: f32,
 }
 
-/// One texel row's result.
+/// One texel row's counts (its linear RGB means over the covered samples are left in the
+/// caller's buffer).
 struct Row {
-    /// Linear RGB mean over the covered samples.
-    colour: Vec<[f64; 3]>,
     supersampled: usize,
     rays: u64,
     footprint: f64,
@@ -127,7 +126,7 @@ struct Row {
 
 /// Texel rows per tile: a tile evaluates its rows' centres and one row above and below it, so
 /// tiles are independent (and the result the same for any number of threads).
-pub const TILE_ROWS: u32 = 16;
+pub const TILE_ROWS: u32 = 64;
 
 /// One tile's counts (its texels are written into the texture's buffers).
 #[derive(Default)]
@@ -185,7 +184,8 @@ fn centre_row(
     hits: &mut [Option<SampleHit>],
     mask: &mut [bool],
     rays: &mut u64,
-) -> Vec<Centre> {
+    out: &mut Vec<Centre>,
+) {
     let grid = Grid {
         samples: 1,
         ..input.grid
@@ -209,7 +209,7 @@ fn centre_row(
         }
     };
     let uniform = matches!(input.base, Base::Uniform(_)).then(|| unlit(0));
-    let mut out = Vec::with_capacity(hits.len());
+    out.clear();
     for (x, hit) in hits.iter().enumerate() {
         if !mask[x] {
             out.push(uniform.unwrap_or_else(|| unlit(x)));
@@ -247,7 +247,6 @@ fn centre_row(
                 .fold(0.0f64, |f, l| f.max(l.footprint)) as f32,
         });
     }
-    out
 }
 
 /// What two centres must agree on for the texels between them to skip their samples: whether
@@ -361,6 +360,11 @@ struct Scratch {
     centre_hits: Vec<Option<SampleHit>>,
     /// Which centres of a row may be lit.
     mask: Vec<bool>,
+    /// The centres of the rows above, at and below the row being baked, and their keys.
+    centres: [Vec<Centre>; 3],
+    keys: [Vec<u128>; 3],
+    /// A row's linear colours.
+    colour: Vec<[f64; 3]>,
 }
 
 impl Scratch {
@@ -370,13 +374,30 @@ impl Scratch {
             hits: vec![None; grid.row_samples() * grid.samples as usize],
             centre_hits: vec![None; w],
             mask: vec![true; w],
+            centres: Default::default(),
+            keys: Default::default(),
+            colour: vec![[0.0; 3]; w],
+        }
+    }
+
+    /// The centres and keys of row `y` into window slot `slot`; the rays cast counted in
+    /// `rays` when `count`.
+    fn centres(&mut self, input: &TextureInput, y: u32, slot: usize, rays: &mut u64, count: bool) {
+        let mut r = 0;
+        let (hits, mask) = (&mut self.centre_hits, &mut self.mask);
+        centre_row(input, y, hits, mask, &mut r, &mut self.centres[slot]);
+        let keys = &mut self.keys[slot];
+        keys.clear();
+        keys.extend(self.centres[slot].iter().map(key));
+        if count {
+            *rays += r;
         }
     }
 }
 
-/// Bakes texel rows `rows`: their centres and those of the rows beside them (pass 1, when
-/// sampling is adaptive), then each row from its centres and, where they disagree nearby,
-/// every sample (pass 2); colours written 8-bit sRGB.
+/// Bakes texel rows `rows`: each row from its centres (pass 1, when sampling is adaptive; a
+/// window of the rows above, at and below it, so the rows just outside the tile are evaluated
+/// too) and, where they disagree nearby, every sample (pass 2); colours written 8-bit sRGB.
 fn bake_tile(
     input: &TextureInput,
     rows: std::ops::Range<u32>,
@@ -389,42 +410,37 @@ fn bake_tile(
     let (w, h) = (grid.width as usize, grid.height);
     let adaptive = input.filter && grid.samples > 1;
     let mut tile = Tile::default();
-    // pass 1: the centres of rows.start - 1 ..= rows.end (inside the texture)
-    let first = rows.start.saturating_sub(1);
-    let mut centres: Vec<Vec<Centre>> = Vec::new();
+    // the window: slot 0 the row above, 1 the row, 2 the row below
     if adaptive {
-        for y in first..(rows.end + 1).min(h) {
-            let mut rays = 0;
-            let (hits, mask) = (&mut scratch.centre_hits, &mut scratch.mask);
-            centres.push(centre_row(input, y, hits, mask, &mut rays));
-            if rows.contains(&y) {
-                tile.rays += rays;
-            }
+        if rows.start > 0 {
+            scratch.centres(input, rows.start - 1, 0, &mut tile.rays, false);
         }
+        scratch.centres(input, rows.start, 1, &mut tile.rays, true);
     }
-    let keys: Vec<Vec<u128>> = centres
-        .iter()
-        .map(|r| r.iter().map(key).collect())
-        .collect();
-    let none = vec![Centre::default(); w];
+    let none = vec![Centre::default(); if adaptive { 0 } else { w }];
     let first_row = rows.start;
-    for y in rows {
-        let k = (y - first) as usize;
+    for y in rows.clone() {
         let span = (y - first_row) as usize * w..(y - first_row + 1) as usize * w;
         let need = &mut out.supersampled[span.clone()];
         if adaptive {
-            let prev = (y > 0).then(|| keys[k - 1].as_slice());
-            let next = keys.get(k + 1).map(Vec::as_slice);
-            needs_samples(prev, &keys[k], next, need);
+            if y + 1 < h {
+                let count = y + 1 < rows.end;
+                scratch.centres(input, y + 1, 2, &mut tile.rays, count);
+            }
+            let k = &scratch.keys;
+            let prev = (y > 0).then(|| k[0].as_slice());
+            let next = (y + 1 < h).then(|| k[2].as_slice());
+            needs_samples(prev, &k[1], next, need);
         } else {
             need.fill(true);
         }
-        let cur = if adaptive { &centres[k] } else { &none };
+        let cur = if adaptive { &scratch.centres[1] } else { &none };
         let (covered, lit) = (&mut out.covered[span.clone()], &mut out.lit[span.clone()]);
-        let r = bake_row(input, y, need, cur, &mut scratch.hits, covered, lit);
+        let bufs = (scratch.hits.as_mut_slice(), &mut scratch.colour);
+        let r = bake_row(input, y, need, cur, bufs, covered, lit);
         let rgba = &mut out.rgba[4 * span.start..4 * span.end];
         let mut last = ([f64::NAN; 3], [0u8; 3]);
-        for ((c, &k), px) in r
+        for ((c, &k), px) in scratch
             .colour
             .iter()
             .zip(covered.iter())
@@ -437,6 +453,10 @@ fn bake_tile(
                 last = (*c, c.map(|v| lut.encode(v)));
             }
             px.copy_from_slice(&[last.1[0], last.1[1], last.1[2], 255]);
+        }
+        if adaptive {
+            scratch.centres.rotate_left(1);
+            scratch.keys.rotate_left(1);
         }
         tile.supersampled += r.supersampled as u64;
         tile.rays += r.rays;
@@ -454,7 +474,7 @@ fn bake_row(
     row: u32,
     need: &[bool],
     centres: &[Centre],
-    hits: &mut [Option<SampleHit>],
+    (hits, colour): (&mut [Option<SampleHit>], &mut Vec<[f64; 3]>),
     covered: &mut [u16],
     lit: &mut [u16],
 ) -> Row {
@@ -463,8 +483,9 @@ fn bake_row(
     let width = grid.row_samples();
     let w = grid.width as usize;
     let full = (n * n) as u16;
+    colour.clear();
+    colour.resize(w, [0.0; 3]);
     let mut row_out = Row {
-        colour: vec![[0.0; 3]; w],
         supersampled: need.iter().filter(|&&x| x).count(),
         rays: 0,
         footprint: 0.0,
@@ -473,7 +494,7 @@ fn bake_row(
         if need[x] || !c.on {
             continue;
         }
-        row_out.colour[x] = c.colour.map(f64::from);
+        colour[x] = c.colour.map(f64::from);
         covered[x] = full;
         if c.lit != 0 {
             lit[x] = full;
@@ -498,7 +519,7 @@ fn bake_row(
                 }
                 let base = input.base.at(hit.part, hit.uv, step);
                 let c = composite(input.blend, input.ambient, base, &lights);
-                let sum = &mut row_out.colour[texel];
+                let sum = &mut colour[texel];
                 for (s, ck) in sum.iter_mut().zip(c) {
                     *s += ck;
                 }
@@ -512,7 +533,7 @@ fn bake_row(
             }
         }
     }
-    for (x, c) in row_out.colour.iter_mut().enumerate() {
+    for (x, c) in colour.iter_mut().enumerate() {
         let k = covered[x];
         if need[x] && k > 0 {
             *c = c.map(|v| v / f64::from(k));
