@@ -323,8 +323,8 @@ pub fn bake_texture(input: &TextureInput) -> BakedTexture {
         stats.shadow_rays += t.rays;
         stats.slide_texels_per_texel = stats.slide_texels_per_texel.max(t.footprint);
     }
-    let chart: Vec<bool> = covered.iter().map(|&c| c > 0).collect();
-    if !chart.iter().all(|&c| c) {
+    if !covered.iter().all(|&c| c > 0) {
+        let chart: Vec<bool> = covered.iter().map(|&c| c > 0).collect();
         let nearest = margin::nearest_within(&chart, w, h, input.margin);
         let px = rgba.as_mut();
         for (i, j) in nearest.iter().enumerate() {
@@ -337,7 +337,7 @@ pub fn bake_texture(input: &TextureInput) -> BakedTexture {
             }
         }
     }
-    stats.chart_texels = chart.iter().filter(|&&c| c).count() as u64;
+    stats.chart_texels = covered.iter().filter(|&&c| c > 0).count() as u64;
     stats.lit_texels = lit.iter().filter(|&&l| l > 0).count() as u64;
     let f = stats.slide_texels_per_texel;
     stats.size_for_one = [grid.width, grid.height]

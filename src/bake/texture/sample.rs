@@ -228,7 +228,8 @@ impl<'a> TexProjector<'a> {
         let size = self.image.size();
         let fx = DVec2::new(row.ex.x - u * row.ex.z, row.ex.y - v * row.ex.z) / w * size;
         let fy = DVec2::new(row.ey.x - u * row.ey.z, row.ey.y - v * row.ey.z) / w * size;
-        let footprint = fx.length().max(fy.length());
+        // max(sqrt a, sqrt b) = sqrt(max(a, b)) exactly (sqrt is monotonic and rounded once)
+        let footprint = fx.length_squared().max(fy.length_squared()).sqrt();
         let uv = DVec2::new(u, v);
         let colour = if filter {
             self.image.sample(uv, footprint)
