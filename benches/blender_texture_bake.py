@@ -6,7 +6,7 @@
 #       [--quads N] [--slide PNG] [--out PNG]
 # --quads: the grid's quads per side (default 200); --slide: the picture (default Blender's
 # 1024 x 768 colour grid); --out: save the baked image there (8-bit sRGB PNG).
-import bpy, sys, time, math
+import array, bpy, sys, time, math
 args = sys.argv[sys.argv.index("--") + 1:]
 size = int(args[0])
 def opt(name, default):
@@ -71,12 +71,17 @@ bpy.ops.object.bake(type='EMIT')
 print("BAKE_SECONDS", time.time() - t)
 print("BAKE_CPU_SECONDS", time.process_time() - c)
 # fail loudly on a bake that did not happen: the slide must light part of the sheet
-baked = list(target.image.pixels)
-npx = len(baked) // 4
-lit = sum(1 for k in range(npx) if max(baked[4 * k:4 * k + 3]) > 0.0)
-mean = 255.0 * sum(baked[0::4]) / npx
-print("BLENDER_IMAGE lit %d of %d texels, mean red %.2f (8-bit)" % (lit, npx, mean))
-if lit < npx // 50:
+# (read with foreach_get; counted over every k-th texel, some 10^5 of them, so a 4096^2 image
+# takes no longer to check than to bake)
+npx = size * size
+baked = array.array('f', bytes(16 * npx))
+target.image.pixels.foreach_get(baked)
+stride = max(1, npx // 100003)
+seen = range(0, npx, stride)
+lit = sum(1 for k in seen if max(baked[4 * k], baked[4 * k + 1], baked[4 * k + 2]) > 0.0)
+mean = 255.0 * sum(baked[4 * k] for k in seen) / len(seen)
+print("BLENDER_IMAGE lit %d of %d texels seen (every %d-th), mean red %.2f (8-bit)" % (lit, len(seen), stride, mean))
+if lit < len(seen) // 50:
     print("BLENDER_BAKE_BLACK: the baked image is (nearly) black", file=sys.stderr)
     sys.exit(1)
 if out_path:
@@ -128,7 +133,7 @@ if ours_path:
     sw, sh = slide.size
     ours = bpy.data.images.load(ours_path)
     op = list(ours.pixels)
-    bp = list(target.image.pixels)
+    bp = baked
     errs, diffs = [], []
     for j in range(size):
         for i in range(size):
