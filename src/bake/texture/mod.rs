@@ -18,8 +18,10 @@
 //! Texel rows are baked in tiles of [`TILE_ROWS`], in parallel (rayon); each tile evaluates its
 //! own centres and those of the rows just above and below it, so tiles are independent and the
 //! output is the same for any number of threads. On a plane the centres no projector can light
-//! are proven so by linear tests ([`sample::TexProjector::maybe_lit`]) and not evaluated. Colours
-//! are encoded by an exact table ([`filter::Srgb8Lut`]).
+//! are proven so by linear tests ([`sample::TexProjector::maybe_lit`]) and not evaluated, and
+//! where no shadow ray is needed the others are lit from the row's linear forms
+//! ([`sample::TexProjector::light_affine`]). Colours are encoded by an exact table
+//! ([`filter::Srgb8Lut`]).
 
 pub mod composite;
 pub mod filter;
