@@ -36,6 +36,7 @@ pub enum Base {
 impl Base {
     /// The base colour at texture UV `uv` of part `part`; `footprint` is the number of the
     /// bake's texels along one sample step, for filtering the part's texture.
+    #[inline]
     pub fn at(&self, part: u32, uv: DVec2, step: DVec2) -> [f64; 3] {
         match self {
             Base::Uniform(c) => *c,
@@ -60,6 +61,7 @@ impl Base {
 
 /// One sample's colour (linear RGB, 0..1) from its base and its projectors' lights (`None`
 /// where a projector does not light it), in order.
+#[inline]
 pub fn composite(
     blend: TextureBlend,
     ambient: f64,

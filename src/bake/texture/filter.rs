@@ -98,6 +98,7 @@ impl Default for Srgb8Lut {
 
 /// `x.floor()`, without the library call the baseline x86-64 target makes of it (no SSE4.1
 /// rounding instruction): by truncation where that is exact (`|x| < 2^52`), else the library.
+#[inline]
 fn floor(x: f64) -> f64 {
     if x.abs() < 4.0e15 {
         let t = x as i64 as f64;
@@ -162,6 +163,7 @@ impl LinearImage {
     }
 
     /// The bilinear interpolation of the four texels around `uv`.
+    #[inline]
     pub fn bilinear(&self, uv: DVec2, wrap: Wrap) -> [f64; 4] {
         let x = uv.x * self.width as f64 - 0.5;
         let y = uv.y * self.height as f64 - 0.5;
@@ -252,6 +254,7 @@ impl MipChain {
 
     /// Trilinear sample at `uv`: `footprint` is how many level-0 texels one sample spans
     /// (below 1: plain bilinear on level 0).
+    #[inline]
     pub fn sample(&self, uv: DVec2, footprint: f64) -> [f64; 4] {
         let lod = if footprint > 1.0 {
             footprint.log2()

@@ -222,7 +222,13 @@ fn centre_row(
             for (p, r) in input.projectors.iter().zip(rows) {
                 lights.push(p.light_affine(r, x, input.filter));
             }
-            (0, grid.uv(x, row as usize))
+            // the texel's UV only for a base that varies with it (a uniform base does not read it)
+            let uv = if uniform.is_some() {
+                DVec2::ZERO
+            } else {
+                grid.uv(x, row as usize)
+            };
+            (0, uv)
         } else {
             let Some(hit) = hit else {
                 out.push(Centre::default());

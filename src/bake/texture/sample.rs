@@ -205,6 +205,7 @@ impl<'a> TexProjector<'a> {
     /// [`Self::light`], from the row's linear forms (the homogeneous slide coordinates
     /// `(u W, v W, W)` of the point, one division each for `u` and `v`), so no surface evaluation
     /// and no central projection per point; the results agree with [`Self::light`]'s to rounding.
+    #[inline]
     pub fn light_affine(&self, row: &AffineRow, x: usize, filter: bool) -> Option<Light> {
         let xf = x as f64;
         let w = row.h0.z + row.dh.z * xf;
