@@ -63,17 +63,23 @@ fn the_texture_node_is_the_user_s_mesh_as_it_came() {
     let b = &buffers[view.buffer().index()];
     assert_eq!(&b[view.offset()..view.offset() + view.length()], &png[..]);
     assert!(prim.material().unlit());
-    // vertices (as a viewer composes them, in f32), UVs, normals and indices: the asset's, part
-    // after part, bit for bit as f32
+    // vertices, UVs, normals and indices: the asset's, part after part, bit for bit as f32; the
+    // node is not moved (translation 0, no rotation or scale), so POSITION holds the file's own
+    // f32 values, not offsets from a centre
     let asset = load_asset(&common::repo_root().join("meshes/screen_uv.obj")).unwrap();
     let r = prim.reader(|b| Some(&buffers[b.index()]));
-    // the node is written around its centre: a viewer's vertex is translation + offset
-    let t = node.transform().decomposed().0;
-    let positions: Vec<[f32; 3]> = r
-        .read_positions()
-        .unwrap()
-        .map(|p| [0, 1, 2].map(|c| t[c] + p[c]))
+    let (t, rot, scale) = node.transform().decomposed();
+    assert_eq!((t, rot, scale), ([0.0; 3], [0.0, 0.0, 0.0, 1.0], [1.0; 3]));
+    let positions: Vec<[f32; 3]> = r.read_positions().unwrap().collect();
+    // the POSITION accessor's bytes are the values' own little-endian bytes
+    let acc = prim.get(&gltf::Semantic::Positions).unwrap();
+    let view = acc.view().unwrap();
+    let start = view.offset() + acc.offset();
+    let stride = view.stride().unwrap_or(12);
+    let bytes: Vec<u8> = (0..acc.count())
+        .flat_map(|k| buffers[view.buffer().index()][start + k * stride..][..12].to_vec())
         .collect();
+
     let uvs: Vec<[f32; 2]> = r.read_tex_coords(0).unwrap().into_f32().collect();
     let normals: Vec<[f32; 3]> = r.read_normals().unwrap().collect();
     let indices: Vec<u32> = r.read_indices().unwrap().into_u32().collect();
@@ -91,6 +97,11 @@ fn the_texture_node_is_the_user_s_mesh_as_it_came() {
         want_i.extend(part.triangles.iter().flat_map(|t| t.map(|i| i + first)));
     }
     assert_eq!(positions, want_p);
+    let want_bytes: Vec<u8> = want_p
+        .iter()
+        .flat_map(|p| p.iter().flat_map(|c| c.to_le_bytes()))
+        .collect();
+    assert_eq!(bytes, want_bytes);
     assert_eq!(uvs, want_uv);
     assert_eq!(indices, want_i);
     for (got, want) in normals.iter().zip(&want_n) {

@@ -8,7 +8,10 @@
 //! frames, and POSITION holds the `f32` offsets `p - c` (computed in `f64` from that `f32`
 //! translation, so a viewer's `c + offset` is `p` to the offset's own rounding, whatever
 //! rounding `c` took); morph deltas are `f32((frame - c) - offset)`. A mesh far from the origin
-//! (1e8 m) thus keeps the precision of its size, not of its distance. [`written_frames`] gives
+//! (1e8 m) thus keeps the precision of its size, not of its distance. A texture node of the
+//! user's own mesh near the origin, or one whose vertices are all exactly `f32`, is written with
+//! translation 0 and the `f32` of each vertex, so its POSITION holds the asset's values bit for
+//! bit ([`at_origin`]). [`written_frames`] gives
 //! back what a viewer composes from those numbers, for the error as written.
 
 use std::collections::{BTreeMap, HashMap};
@@ -239,7 +242,7 @@ pub(super) fn place(m: &ExportMesh) -> Result<Placement, ExportError> {
             hi = hi.max(g);
         }
     }
-    let centre = if lo.x <= hi.x {
+    let centre = if lo.x <= hi.x && !at_origin(m, lo, hi) {
         lo * 0.5 + hi * 0.5
     } else {
         DVec3::ZERO
@@ -270,6 +273,31 @@ pub(super) fn place(m: &ExportMesh) -> Result<Placement, ExportError> {
         positions,
         morph_deltas,
     })
+}
+
+/// Whether mesh `m` is written with translation 0 and its own `f32` values (`lo`, `hi`: its box,
+/// glTF frame): a texture node of the user's own mesh (its extras name the asset's `file`)
+/// near the origin (the box's centre no farther from it than the box is wide, so the `f32`
+/// values keep the precision of the mesh's size), or anywhere when its every value is exactly
+/// an `f32` (a glTF asset as loaded). Its POSITION then holds the asset's values bit for bit.
+fn at_origin(m: &ExportMesh, lo: DVec3, hi: DVec3) -> bool {
+    if !matches!(m.material, ExportMaterial::Textured { .. }) {
+        return false;
+    }
+    let asset = m
+        .extras
+        .as_ref()
+        .is_some_and(|e| e["slidecast"]["file"].is_string());
+    let near = (lo * 0.5 + hi * 0.5).abs().max_element() <= (hi - lo).max_element();
+    let exact = |p: &DVec3| {
+        let g = to_gltf(*p);
+        g.to_array().iter().all(|&x| f64::from(x as f32) == x)
+    };
+    asset
+        && (near
+            || std::iter::once(&m.positions)
+                .chain(&m.morph_frames)
+                .all(|f| f.iter().all(exact)))
 }
 
 /// glTF (Y up) back to slidecast's world (Z up): the inverse of [`to_gltf`].
