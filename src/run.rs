@@ -13,6 +13,8 @@
 mod texture;
 mod written;
 
+pub use written::{ROUNDING_BOUND_SAFETY, WrittenError, rounding_bound};
+
 use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};
 
@@ -102,6 +104,8 @@ pub struct ItemReport {
     pub frames: usize,
     /// A texture item's own figures and the PNG it wrote.
     pub texture: Option<TextureReport>,
+    /// What writing `f32` did to a baked item's error ([`WrittenError`]; `None` for a texture).
+    pub written: Option<WrittenError>,
 }
 
 /// What a `[[texture]]` item measured and where its PNGs went.
@@ -511,6 +515,7 @@ impl ItemSink<'_> {
             encoding,
             frames: baked.len(),
             texture: None,
+            written: Some(w),
         });
         Ok(None)
     }

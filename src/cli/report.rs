@@ -4,8 +4,9 @@
 
 use std::io::Write;
 
+use slidecast::bake::error::PROBE_ACCURACY_TEXELS;
 use slidecast::export::QuantizedMesh;
-use slidecast::run::BakeReport;
+use slidecast::run::{BakeReport, WrittenError};
 
 /// Writes `lines` to stdout, one a line. A closed stdout (`slidecast bake | head -1`) is not an
 /// error of the bake, so write errors end the output quietly instead of panicking as
@@ -97,6 +98,9 @@ pub fn bake_lines(report: &BakeReport) -> Vec<String> {
                 String::new()
             },
         ));
+        if let Some(w) = &item.written {
+            lines.push(written_line(&item.node, w));
+        }
         if item.node.starts_with("illusion:") {
             lines.push(format!(
                 "{}: {} triangles fell back (no P3P solution)",
@@ -117,6 +121,23 @@ pub fn bake_lines(report: &BakeReport) -> Vec<String> {
         t.write.as_secs_f64()
     ));
     lines
+}
+
+/// What writing `f32` added to an item's error and how it was found: the triangles whose bound
+/// on the rounding's effect is within the probe's accuracy, and those probed twice.
+fn written_line(node: &str, w: &WrittenError) -> String {
+    let bounded = if w.skipped > 0 {
+        format!(
+            "{} triangles (of all frames) not probed again, the f32 rounding's effect bounded by {:.1e} texels, below the probe's accuracy {}; ",
+            w.skipped, w.bound, PROBE_ACCURACY_TEXELS
+        )
+    } else {
+        String::new()
+    };
+    format!(
+        "{node}: as written (f32): +{:.3} texels; {bounded}{} triangles probed unrounded and as written",
+        w.added, w.probed
+    )
 }
 
 /// One line per quantized (or, its error too large, unquantized) textured mesh: the texture
@@ -160,6 +181,14 @@ pub fn report_json(report: &BakeReport) -> serde_json::Value {
                 "tolerance": i.tolerance,
                 "within_tolerance": s.error_max <= i.tolerance,
             });
+            if let Some(w) = &i.written {
+                item["written"] = serde_json::json!({
+                    "added_texels": w.added,
+                    "probed_triangles": w.probed,
+                    "bounded_triangles": w.skipped,
+                    "bound_texels": w.bound,
+                });
+            }
             if let Some(t) = &i.texture {
                 item["texture"] = serde_json::json!({
                     "pngs": t.pngs.iter().map(|(p, _)| p.display().to_string()).collect::<Vec<_>>(),

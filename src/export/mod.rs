@@ -27,7 +27,8 @@ use std::path::PathBuf;
 use glam::{DVec2, DVec3};
 
 pub use gltf::{
-    Format, quantized_frames, write_scene, write_scene_with, written_frames, written_point,
+    Format, quantized_frames, texture_stretch, write_scene, write_scene_with, written_frames,
+    written_point,
 };
 
 /// An encoded picture (a slide's image) to embed or write beside the glTF.

@@ -556,5 +556,6 @@ pub(super) fn add_texture(
             frames_reused: reused,
             frames_identical: identical,
         }),
+        written: None,
     }
 }

@@ -103,7 +103,7 @@ pub fn to_gltf(p: DVec3) -> DVec3 {
 }
 
 pub use meshes::written_frames;
-pub use quantize::quantized_frames;
+pub use quantize::{quantized_frames, texture_stretch};
 
 /// Where a viewer puts a camera or light node placed at world point `p`: its `f32` translation,
 /// back in slidecast's world (`None` when `p` does not fit an `f32`).

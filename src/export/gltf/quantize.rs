@@ -268,7 +268,7 @@ fn added_error(p: &Prepared<'_>, q: &Quantized, texels: DVec2) -> f64 {
 /// The largest stretch (texels per metre) of the affine map that takes triangle `p` to its UVs
 /// `uv` scaled by `texels`: the operator norm of `J` with `J e_k = du_k` on the edges
 /// `e_k = p_k - p_0`, `du_k = (uv_k - uv_0) * texels`; 0 for a triangle without area.
-pub(super) fn texture_stretch(p: [DVec3; 3], uv: [DVec2; 3], texels: DVec2) -> f64 {
+pub fn texture_stretch(p: [DVec3; 3], uv: [DVec2; 3], texels: DVec2) -> f64 {
     let (e1, e2) = (p[1] - p[0], p[2] - p[0]);
     let g = DMat2::from_cols_array(&[e1.dot(e1), e1.dot(e2), e1.dot(e2), e2.dot(e2)]);
     let det = g.determinant();
