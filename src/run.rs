@@ -76,19 +76,6 @@ pub struct BakeOptions {
     pub no_refine: bool,
 }
 
-/// With `[output] compress = "quantize"` the bake aims at this share of `output.tolerance`,
-/// leaving the rest to quantization: each mesh is then quantized where the bake's error plus
-/// the error quantizing adds stays within the whole tolerance. (On the 120-frame demo at 0.5
-/// texels, quantizing adds 0.086 texels: a bake at the full tolerance, 0.500, leaves no room.)
-pub const QUANTIZE_BAKE_SHARE: f64 = 0.8;
-
-/// `scene` with its tolerance cut to [`QUANTIZE_BAKE_SHARE`] of it, for the bake.
-fn quantize_share(scene: &Scene) -> Scene {
-    let mut s = scene.clone();
-    s.output.tolerance *= QUANTIZE_BAKE_SHARE;
-    s
-}
-
 /// What one baked item measured.
 #[derive(Clone, Debug)]
 pub struct ItemReport {
@@ -221,15 +208,7 @@ pub fn bake_scene_watched(
         pose: started.elapsed(),
         ..Timings::default()
     };
-    let reduced;
-    let baked = match scene.output.compress {
-        Compress::Quantize | Compress::Meshopt => {
-            reduced = quantize_share(scene);
-            &reduced
-        }
-        Compress::None => scene,
-    };
-    let (mut export, items) = build_export(baked, &poses, &file, options, progress, &mut timings)?;
+    let (mut export, items) = build_export(scene, &poses, &file, options, progress, &mut timings)?;
     export.compression = match scene.output.compress {
         Compress::None => Compression::None,
         Compress::Quantize => Compression::Quantize {
@@ -461,17 +440,22 @@ struct ItemSink<'a> {
 
 impl ItemSink<'_> {
     /// Writes the frames `baked` of `item` (baked from `inputs`) and reports it, with its error
-    /// measured as written ([`written`]). When writing takes it past the tolerance and `retry`
-    /// is set, writes nothing and returns the tolerance to bake it again at (the scene's, less
-    /// twice what writing added); without `retry`, or when writing alone adds more than half the
-    /// tolerance, that is bad input (`f32` cannot hold the scene so far out).
+    /// measured as written ([`written`]). On the [`Pass::First`] bake, asks for another
+    /// ([`Again`]) instead of writing when writing `f32` takes the error past the tolerance
+    /// (the scene's, less twice what writing added), or when, with `compress`, the error after
+    /// quantizing passes it (the tolerance less 1.25 times the largest increase quantizing
+    /// gave a sample). Writing alone adding more than half the tolerance is bad input (`f32` cannot hold
+    /// the scene so far out). A [`Pass::Quantize`] bake that still does not fit quantized is not
+    /// written (`Some`: write the first bake instead, as `f32`). `baked_at`: the tolerance
+    /// `baked` was baked to (in the extras as `slidecast.baked_tolerance` where it is not the
+    /// scene's).
     fn add(
         &mut self,
         item: &Item,
         inputs: &ClipInputs<'_>,
         baked: &[BakedMesh],
-        retry: bool,
-    ) -> Result<Option<f64>, BakeError> {
+        (pass, baked_at): (Pass, f64),
+    ) -> Result<Option<Again>, BakeError> {
         let (kind, node) = (item.kind().name(), item.node_name());
         let mut stats = clip_stats(baked);
         let frames: Vec<ExportMesh> = baked
@@ -483,8 +467,8 @@ impl ItemSink<'_> {
         let tolerance = self.scene.output.tolerance;
         let w = written::measure(inputs, baked, &encoded.meshes, &ranges)?;
         let over = stats.error_max + w.added > tolerance && w.added > 0.0;
-        if over && retry && w.added < 0.5 * tolerance {
-            return Ok(Some(tolerance - 2.0 * w.added));
+        if over && pass == Pass::First && w.added < 0.5 * tolerance {
+            return Ok(Some(Again::F32(tolerance - 2.0 * w.added)));
         }
         if let Some(e) = written::refusal(self.scene, node, &w, stats.error_max, tolerance) {
             return Err(e.into());
@@ -494,6 +478,18 @@ impl ItemSink<'_> {
             Compress::Quantize | Compress::Meshopt
         ) {
             let q = written::measure_quantized(inputs, baked, &encoded.meshes, &ranges)?;
+            let worst = q.iter().map(|m| m.2).fold(0.0, f64::max);
+            if worst > tolerance {
+                let added = q.iter().map(|m| m.1).fold(0.0, f64::max);
+                let tighter = tolerance - 1.25 * added;
+                match pass {
+                    Pass::First if tighter >= 0.5 * tolerance => {
+                        return Ok(Some(Again::Quantize(tighter)));
+                    }
+                    Pass::Quantize => return Ok(Some(Again::Quantize(tolerance))),
+                    _ => {}
+                }
+            }
             self.export.quantization_measured.extend(q);
         }
         let unrounded = (stats.error_max, stats.error_p99);
@@ -503,6 +499,10 @@ impl ItemSink<'_> {
             let mut extras = item_extras(kind, &stats);
             extras["slidecast"]["error_texels_unrounded"] =
                 serde_json::json!({"max": unrounded.0, "p99": unrounded.1});
+            if baked_at != tolerance {
+                // baked again, tighter, to leave room for writing (f32 or quantized)
+                extras["slidecast"]["baked_tolerance"] = serde_json::json!(baked_at);
+            }
             m.extras = Some(extras);
             self.export.meshes.push(m);
         }
@@ -519,6 +519,26 @@ impl ItemSink<'_> {
         });
         Ok(None)
     }
+}
+
+/// Which bake of an item [`ItemSink::add`] is given.
+#[derive(Clone, Copy, Debug, PartialEq)]
+enum Pass {
+    /// The first, at the scene's tolerance: it may ask for a tighter one ([`Again`]).
+    First,
+    /// A tighter one that quantization asked for: written only where its quantized error fits.
+    Quantize,
+    /// Written as it is (`f32` where quantizing it would not fit).
+    Last,
+}
+
+/// Why [`ItemSink::add`] wrote nothing, with the tolerance to bake the item again at.
+#[derive(Clone, Copy, Debug, PartialEq)]
+enum Again {
+    /// Writing `f32` took the error past the tolerance.
+    F32(f64),
+    /// Quantizing took the error past the tolerance.
+    Quantize(f64),
 }
 
 /// The bake inputs of one item's frames, one per frame baked: what differs between the kinds.
@@ -667,15 +687,27 @@ fn build_export(
         };
         progress.item(item.node_name(), which.len());
         let baked = timed(&mut compute, || inputs.bake());
-        if let Some(tolerance) = sink.add(item, &inputs, &baked, true)? {
-            // writing f32 took it past the tolerance: once more, leaving room for that
-            let mut tighter = scene.clone();
-            tighter.output.tolerance = tolerance;
-            let Some(inputs) = ClipInputs::new(&tighter, item, which, options, progress) else {
-                continue;
-            };
-            let baked = timed(&mut compute, || inputs.bake());
-            sink.add(item, &inputs, &baked, false)?;
+        let Some(again) = sink.add(item, &inputs, &baked, (Pass::First, scene.output.tolerance))?
+        else {
+            continue;
+        };
+        // writing (f32, or quantized) took it past the tolerance: once more, leaving room
+        let (tolerance, pass) = match again {
+            Again::F32(t) => (t, Pass::Last),
+            Again::Quantize(t) => (t, Pass::Quantize),
+        };
+        let mut tighter = scene.clone();
+        tighter.output.tolerance = tolerance;
+        let Some(retry) = ClipInputs::new(&tighter, item, which, options, progress) else {
+            continue;
+        };
+        let rebaked = timed(&mut compute, || retry.bake());
+        if sink
+            .add(item, &retry, &rebaked, (pass, tolerance))?
+            .is_some()
+        {
+            // the tighter bake does not fit quantized either: the first one, as f32
+            sink.add(item, &inputs, &baked, (Pass::Last, scene.output.tolerance))?;
         }
     }
     export.generator_extras = Some(asset_extras(scene, poses));

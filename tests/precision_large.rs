@@ -143,9 +143,19 @@ fn sphere_hit(o: DVec3, dir: DVec3, c: DVec3, r: f64, s_near: f64) -> Option<DVe
     Some(o + d * s)
 }
 
+/// Which normal decides whether a sample is on the silhouette (and gives the line its true point
+/// is found along there).
+#[derive(Clone, Copy, Debug)]
+enum Normals {
+    /// The blend of the corners' normals as the file holds them (8-bit where quantized).
+    File,
+    /// The sphere's own normal at the sample.
+    Sphere,
+}
+
 /// The texture error of the written mesh at the bake's seven samples per triangle, measured as
 /// design.md defines it, on the sphere: max over all samples.
-fn measured_error(f: &Read, d: f64, scene_text: &str) -> f64 {
+fn measured_error(f: &Read, d: f64, scene_text: &str, normals: Normals) -> f64 {
     let scene = parse_scene(scene_text, Path::new("moved.toml"), Path::new(".")).unwrap();
     let pose = scene.pose(0).unwrap();
     let (light, frame) = (pose.projectors[0].light, pose.projectors[0].frame);
@@ -159,7 +169,12 @@ fn measured_error(f: &Read, d: f64, scene_text: &str) -> f64 {
         for w in samples {
             let p = f.points[a] * w[0] + f.points[b] * w[1] + f.points[cc] * w[2];
             let shown = f.uvs[a] * w[0] + f.uvs[b] * w[1] + f.uvs[cc] * w[2];
-            let n = (f.normals[a] * w[0] + f.normals[b] * w[1] + f.normals[cc] * w[2]).normalize();
+            let n = match normals {
+                Normals::File => {
+                    (f.normals[a] * w[0] + f.normals[b] * w[1] + f.normals[cc] * w[2]).normalize()
+                }
+                Normals::Sphere => (p - c).normalize(),
+            };
             let view = p - f.eye;
             let grazing = view.normalize().dot(n).abs() < slidecast::bake::error::GRAZING_COSINE;
             let truth = if grazing {
@@ -223,7 +238,7 @@ fn the_moved_sphere_is_written_whole_and_its_error_is_the_written_one() {
         let reported = f.extras["slidecast"]["error_texels"]["max"]
             .as_f64()
             .unwrap();
-        let measured = measured_error(&f, d, &text);
+        let measured = measured_error(&f, d, &text, Normals::Sphere);
         let accuracy = slidecast::bake::error::PROBE_ACCURACY_TEXELS;
         assert!(
             (reported - measured).abs() <= accuracy,
@@ -272,12 +287,15 @@ fn a_coordinate_of_1e308_is_refused_at_load_with_its_key() {
 }
 
 /// `compress = "quantize"`: the error measured here on the dequantized values of the file is
-/// within the tolerance (to the probe's accuracy). The figure the file reports is printed
-/// beside it: it is the bake's own figure plus the largest increase the probe measured, and it
-/// is not yet a bound (0.431 reported against 0.504 measured here: the bake's figure for its
-/// pieces is below the probe's measure of the final triangles; README, Known limits).
+/// the one the file reports (the probe's, sample by sample: each sample's own error plus its own
+/// increase), to the probe's accuracy, and within the tolerance. The silhouette test takes the
+/// sphere's own normal, as the probe takes the surface's: with the file's 8-bit normals some
+/// samples near the grazing cosine change sides and are measured along another line (0.504
+/// texels here where the probe and the sphere's normals give 0.471; normals do not change
+/// what an unlit viewer shows). Before, the report said the bake's own error plus the largest
+/// increase of any sample (0.431 against 0.414 measured here): not the file's error.
 #[test]
-fn the_quantized_sphere_measured_on_the_file_is_within_the_tolerance() {
+fn the_quantized_sphere_measured_on_the_file_is_the_reported_error() {
     let dir = common::Dir::new();
     let glb = dir.join("q.glb");
     let out = common::slidecast([
@@ -297,12 +315,19 @@ fn the_quantized_sphere_measured_on_the_file_is_within_the_tolerance() {
     let q = &f.extras["slidecast"]["quantization"];
     assert_eq!(q["quantized"], true, "{q}");
     let reported = q["error_texels"].as_f64().unwrap();
-    let measured = measured_error(&f, 0.0, SPHERE);
+    let measured = measured_error(&f, 0.0, SPHERE, Normals::Sphere);
+    let file_normals = measured_error(&f, 0.0, SPHERE, Normals::File);
     let accuracy = slidecast::bake::error::PROBE_ACCURACY_TEXELS;
-    eprintln!("quantized: reported {reported:.4}, measured on the file {measured:.4} texels");
+    eprintln!(
+        "quantized: reported {reported:.4}, measured on the file {measured:.4} texels \
+         ({file_normals:.4} with the file's normals)"
+    );
     assert!(
-        measured <= 0.5 + accuracy,
+        (reported - measured).abs() <= accuracy,
         "reported {reported}, measured {measured}"
     );
-    assert!(reported <= 0.5, "{reported}");
+    assert!(
+        reported <= 0.5 && measured <= 0.5 + accuracy,
+        "{reported} {measured}"
+    );
 }

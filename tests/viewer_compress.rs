@@ -105,11 +105,17 @@ fn bake(dir: &common::Dir, text: &str, out: &str, args: &[&str]) -> std::path::P
     path
 }
 
+/// The tolerance quantized node `name` of `quant` was baked to: the scene's (0.5), or
+/// `slidecast.baked_tolerance` where its item was baked again.
+fn baked_at(quant: &Value, name: &str) -> f64 {
+    node(quant, name).0["extras"]["slidecast"]["baked_tolerance"]
+        .as_f64()
+        .unwrap_or(0.5)
+}
+
 #[test]
 fn quantized_bakes_decode_to_the_float_bake_and_stay_within_the_tolerance() {
     let dir = common::Dir::new();
-    // the quantized bake aims at 0.8 of its tolerance: the float bake at 0.4 is the same bake
-    let float = bake(&dir, &scene(0.4, ""), "float.glb", &[]);
     let quant = bake(
         &dir,
         &scene(0.5, "compress = \"quantize\""),
@@ -122,8 +128,24 @@ fn quantized_bakes_decode_to_the_float_bake_and_stay_within_the_tolerance() {
         "flag.glb",
         &["--compress", "quantize"],
     );
-    let (fj, fb) = read_glb(&float);
     let (qj, qb) = read_glb(&quant);
+    // each item is baked at the whole tolerance first, and again tighter where its error
+    // re-measured after quantizing would not fit (the waving sheet here): the float bake at
+    // the tolerance a node was baked to is the same bake
+    let names = [
+        "projection:l1:sheet",
+        "projection:l2:floor/0",
+        "surface:sheet",
+    ];
+    let float = bake(&dir, &scene(0.5, ""), "float.glb", &[]);
+    let mut floats = vec![(0.5, read_glb(&float))];
+    for name in names {
+        let t = baked_at(&qj, name);
+        if floats.iter().all(|f| f.0 != t) {
+            let twin = bake(&dir, &scene(t, ""), &format!("float_{t}.glb"), &[]);
+            floats.push((t, read_glb(&twin)));
+        }
+    }
     // --compress does what the key does (the files differ only in the scene path they name)
     let (mut gj, gb) = read_glb(&flag);
     gj["asset"] = qj["asset"].clone();
@@ -135,12 +157,10 @@ fn quantized_bakes_decode_to_the_float_bake_and_stay_within_the_tolerance() {
         qj["extensionsRequired"],
         serde_json::json!(["KHR_mesh_quantization"])
     );
-    for name in [
-        "projection:l1:sheet",
-        "projection:l2:floor/0",
-        "surface:sheet",
-    ] {
-        let (fnode, fprim) = node(&fj, name);
+    for name in names {
+        let t = baked_at(&qj, name);
+        let (_, (fj, fb)) = floats.iter().find(|f| f.0 == t).unwrap();
+        let (fnode, fprim) = node(fj, name);
         let (qnode, qprim) = node(&qj, name);
         // the float node is placed at its own centre too (POSITION holds offsets from it)
         let ft: Vec<f64> = serde_json::from_value(fnode["translation"].clone()).unwrap();
@@ -177,16 +197,19 @@ fn quantized_bakes_decode_to_the_float_bake_and_stay_within_the_tolerance() {
                     (f[0] - q[0]).abs() <= 0.51 / 65535.0 && (f[1] - q[1]).abs() <= 0.51 / 65535.0
                 );
             }
-            // the re-measured error is within the tolerance, and above the bake's own
+            // the re-measured error is within the tolerance; quantizing moved some sample's
+            // error measurably, and the sample by sample figure is at most the bake's own
+            // plus the largest increase (what was reported before it was per sample)
             let x = &qnode["extras"]["slidecast"];
             let q = &x["quantization"];
             assert_eq!(q["quantized"], true, "{name}: {x}");
-            let (baked, after) = (
+            let (baked, added, after) = (
                 x["error_texels"]["max"].as_f64().unwrap(),
+                q["added_error_texels"].as_f64().unwrap(),
                 q["error_texels"].as_f64().unwrap(),
             );
             assert!(
-                baked <= 0.4 + 1e-9 && after > baked && after <= 0.5,
+                added > 0.004 && after <= baked + added + 1e-12 && after <= 0.5,
                 "{name}: {x}"
             );
         }
@@ -321,7 +344,7 @@ fn u16s_or_u32s(bytes: &[u8], stride: usize) -> Vec<u32> {
 #[test]
 fn meshopt_bakes_decode_to_the_quantized_bake_and_are_smaller() {
     let dir = common::Dir::new();
-    let float = bake(&dir, &scene(0.4, ""), "float.glb", &[]);
+    let float = bake(&dir, &scene(0.5, ""), "float.glb", &[]);
     let quant = bake(
         &dir,
         &scene(0.5, "compress = \"quantize\""),
@@ -472,7 +495,12 @@ fn threejs_sees_the_quantized_geometry(
             "three.js {name}: triangles"
         );
         // positions against the float file's (a float node's transform is its translation, the
-        // centre it is written around): within half a step of the quantized node's scale
+        // centre it is written around): within half a step of the quantized node's scale, for
+        // the nodes baked at the scene's tolerance (one baked again tighter for quantizing is
+        // compared with its float twin in the test above)
+        if baked_at(quant_json, name) != 0.5 {
+            continue;
+        }
         let fg = &f.geometry[name];
         let (fnode, _) = node(&float_json, name);
         let ft: Vec<f64> = serde_json::from_value(fnode["translation"].clone()).unwrap();

@@ -183,11 +183,13 @@ pub struct ExportScene {
     pub generator_extras: Option<serde_json::Value>,
     /// How vertex data is stored.
     pub compression: Compression,
-    /// With [`Compression::Quantize`] or [`Compression::Meshopt`]: the texture error quantizing adds to a mesh, texels, as
-    /// the bake's own probe measured it on the dequantized values ([`quantized_frames`]), by
-    /// mesh name. A mesh listed here is quantized or not by that figure; the others by the
-    /// first-order measure of the `quantize` module.
-    pub quantization_measured: Vec<(String, f64)>,
+    /// With [`Compression::Quantize`] or [`Compression::Meshopt`]: what quantizing does to a
+    /// mesh's texture error, as the bake's own probe measured it on the dequantized values
+    /// ([`quantized_frames`]), by mesh name: `(name, the largest increase of a sample's error,
+    /// the error after quantizing, each sample's own error plus its own increase)`, texels. A
+    /// mesh listed here is quantized or not by that error; the others by the first-order
+    /// measure of the `quantize` module.
+    pub quantization_measured: Vec<(String, f64, f64)>,
     /// Images also written as files of their own, `(path, index into images)` (a `[[texture]]`'s
     /// PNG, or its PNG sequence, beside the glTF): staged with the glTF's own files and renamed
     /// before the main file in one all-or-nothing commit ([`files::Staging`]).

@@ -23,8 +23,10 @@
 //! fault), or leaves most samples without a true point, the bake is refused as bad input
 //! ([`refusal`]): the scene is too far from the origin for `f32` at its size, and the message
 //! names the key that puts it there. With `compress = "quantize"` the same probe measures what
-//! the quantized integers decode to ([`measure_quantized`]), and that figure decides whether a
-//! mesh is written quantized.
+//! the quantized integers decode to ([`measure_quantized`]), sample by sample: the error after
+//! quantizing is each sample's own error plus its own increase ([`WrittenError::error_max`]),
+//! and that figure decides whether a mesh is written quantized. The probe turns the corners'
+//! normals to one side before blending them ([`oriented`]).
 
 use std::ops::Range;
 
@@ -59,6 +61,15 @@ pub struct WrittenError {
     pub probed: u64,
     /// The largest [`rounding_bound`] of a skipped triangle, texels.
     pub bound: f64,
+    /// The largest error the probe measured on the probed triangles unrounded, texels.
+    pub before_max: f64,
+    /// The largest error the probe measured on the probed triangles as written, texels.
+    pub after_max: f64,
+    /// The error as written, sample by sample: each probed sample's own error (the probe's,
+    /// unrounded, capped at its frame's bake error where the probe measures more on the final
+    /// triangle than the bake did on its pieces) plus its own increase; a frame with triangles
+    /// not probed counts its bake error for them. The largest over the frames, texels.
+    pub error_max: f64,
 }
 
 /// `uv` as the `f32` a file holds, widened back.
@@ -87,18 +98,20 @@ pub(super) fn measure(
 }
 
 /// What quantizing adds to each of `meshes` (as [`measure`] takes them), measured by the same
-/// probe on what a viewer decodes ([`quantized_frames`]): `(mesh name, texels)`.
+/// probe on what a viewer decodes ([`quantized_frames`]): `(mesh name, the largest increase of
+/// a sample's error, the error after quantizing)`, texels ([`WrittenError::error_max`]).
 pub(super) fn measure_quantized(
     inputs: &ClipInputs<'_>,
     baked: &[BakedMesh],
     meshes: &[ExportMesh],
     ranges: &[Range<usize>],
-) -> Result<Vec<(String, f64)>, ExportError> {
+) -> Result<Vec<(String, f64, f64)>, ExportError> {
     let mut out = Vec::with_capacity(meshes.len());
     for (m, r) in meshes.iter().zip(ranges) {
         if let Some((frames, uvs)) = quantized_frames(m)? {
             let values = [(frames, uvs, m.triangles.as_slice(), r.clone())];
-            out.push((m.name.clone(), measure_values(inputs, baked, &values).added));
+            let w = measure_values(inputs, baked, &values);
+            out.push((m.name.clone(), w.added, w.error_max));
         }
     }
     Ok(out)
@@ -140,6 +153,9 @@ fn measure_values(
             skipped: a.skipped + w.skipped,
             probed: a.probed + w.probed,
             bound: a.bound.max(w.bound),
+            before_max: a.before_max.max(w.before_max),
+            after_max: a.after_max.max(w.after_max),
+            error_max: a.error_max.max(w.error_max),
         });
     if w.added <= PROBE_ACCURACY_TEXELS {
         w.added = 0.0;
@@ -234,13 +250,39 @@ fn frame_error(
             continue;
         }
         result.probed += 1;
-        probe(inputs, f, v0, &mut before, false);
-        result.fallbacks += u64::from(probe(inputs, f, v1, &mut after, true));
+        let (o0, o1) = (oriented(v0), oriented(v1));
+        probe(inputs, f, [&o0[0], &o0[1], &o0[2]], &mut before, false);
+        let fell_back = probe(inputs, f, [&o1[0], &o1[1], &o1[2]], &mut after, true);
+        result.fallbacks += u64::from(fell_back);
+        let cap = mesh.stats.error_max;
         for (b, a) in before.iter().zip(&after) {
             result.added = result.added.max(a - b);
+            result.before_max = result.before_max.max(*b);
+            result.after_max = result.after_max.max(*a);
+            result.error_max = result.error_max.max(b.min(cap) + (a - b));
         }
     }
+    if result.skipped > 0 {
+        result.error_max = result.error_max.max(mesh.stats.error_max);
+    }
     result
+}
+
+/// The corners of a triangle with their normals turned to the side of the first's: a bake may
+/// give a vertex its surface normal the other way round (a graph's border vertex on a shadow's
+/// edge, `scenes/hump.toml`), and the probe blends the corners' normals, which then cancel (a
+/// sample between them measured along a wrong normal, 2.35 texels where the bake measured its
+/// piece at 0.400). The orientation of a normal means nothing to the error: a viewer shows the
+/// unlit picture on either side.
+fn oriented(v: [&UvVertex; 3]) -> [UvVertex; 3] {
+    let n0 = v[0].at.normal;
+    v.map(|x| {
+        let mut x = *x;
+        if x.at.normal.dot(n0) < 0.0 {
+            x.at.normal = -x.at.normal;
+        }
+        x
+    })
 }
 
 /// The errors at the samples of triangle `v` of frame `f` into `out`, by the probe of the

@@ -321,8 +321,8 @@ fn quantize_meshes(
             let measured = scene
                 .quantization_measured
                 .iter()
-                .find(|(name, _)| *name == p.src.name)
-                .map(|m| m.1);
+                .find(|(name, _, _)| *name == p.src.name)
+                .map(|m| (m.1, m.2));
             let (q, report) = quantize::quantize(p, scene, tolerance, measured);
             stats.quantized.push(report.clone());
             (q, Some(report))

@@ -51,13 +51,14 @@ pub(super) struct Quantized {
 }
 
 /// Quantizes mesh `p` unless that would take its texture error past `tolerance`; says what it
-/// measured either way. `measured`: the added error as the bake's probe measured it on the
-/// dequantized values (run's figure), taken instead of the first-order one.
+/// measured either way. `measured`: the added error and the error after quantizing as the
+/// bake's probe measured them on the dequantized values, sample by sample (run's figures),
+/// taken instead of the first-order ones.
 pub(super) fn quantize(
     p: &Prepared<'_>,
     scene: &ExportScene,
     tolerance: f64,
-    measured: Option<f64>,
+    measured: Option<(f64, f64)>,
 ) -> (Option<Quantized>, QuantizedMesh) {
     let (translation, scale) = frame_box(p);
     let q = encode(p, translation, scale);
@@ -68,11 +69,12 @@ pub(super) fn quantize(
         }
         ExportMaterial::Plain { .. } => None,
     };
-    let added = texels.map(|t| measured.unwrap_or_else(|| added_error(p, &q, t)));
+    let added = texels.map(|t| measured.map_or_else(|| added_error(p, &q, t), |m| m.0));
     let baked = baked_error(p);
-    let error = match (baked, added) {
-        (Some(b), Some(a)) => Some(b + a),
-        (None, Some(a)) => Some(a),
+    let error = match (measured, baked, added) {
+        (Some(m), _, Some(_)) => Some(m.1),
+        (None, Some(b), Some(a)) => Some(b + a),
+        (_, None, Some(a)) => Some(a),
         _ => None,
     };
     let kept = error.is_none_or(|e| e <= tolerance);

@@ -1,12 +1,13 @@
 //! The rounding bound ([`super::rounding_bound`]) against the probe: on real bakes, every
 //! corner moved at random by up to a millimetre (and its UV by up to a tenth of a texel), the
-//! increase of every triangle's sample errors measured by the probe stays within the bound.
+//! increase of every triangle's sample errors measured by the probe stays within the bound; and
+//! the probe measures the final triangles of a bake as the bake measured its pieces.
 
 use std::path::Path;
 
 use glam::{DVec2, DVec3};
 
-use super::{PROBE_ACCURACY_TEXELS, probe, rounding_bound, texels};
+use super::{PROBE_ACCURACY_TEXELS, oriented, probe, rounding_bound, texels};
 use crate::bake::error::UvVertex;
 use crate::math::rng::SplitMix64;
 use crate::progress::Silent;
@@ -102,5 +103,44 @@ fn the_rounding_bound_holds_on_moved_corners_of_real_bakes() {
             ratio <= 1.0,
             "{scene}: an increase {ratio:.3} times the bound"
         );
+    }
+}
+
+#[test]
+fn the_probe_of_the_final_triangles_agrees_with_the_bake() {
+    // the hump's shadow-border vertices carry their normal the other way round: blended as
+    // they were, the probe measured 2.35 texels where the bake measured 0.500
+    for scene in [
+        "scenes/hump.toml",
+        "scenes/sphere.toml",
+        "scenes/sheet.toml",
+    ] {
+        let text = std::fs::read_to_string(scene).unwrap();
+        let parsed = parse_scene(&text, Path::new(scene), Path::new(".")).unwrap();
+        let poses = vec![parsed.pose(0).unwrap()];
+        for item in parsed.items() {
+            let options = BakeOptions::default();
+            let Some(inputs) = ClipInputs::new(&parsed, &item, &poses, &options, &Silent) else {
+                continue;
+            };
+            let baked = inputs.bake();
+            let mesh = &baked[0];
+            let mut out = [0.0; 7];
+            let mut worst: f64 = 0.0;
+            for tri in &mesh.triangles {
+                if tri[0] == tri[1] || tri[1] == tri[2] || tri[0] == tri[2] {
+                    continue;
+                }
+                let v = oriented(tri.map(|i| &mesh.vertices[i as usize]));
+                probe(&inputs, 0, [&v[0], &v[1], &v[2]], &mut out, false);
+                worst = out.iter().fold(worst, |w, e| w.max(*e));
+            }
+            let baked_error = mesh.stats.error_max;
+            eprintln!("{scene}: the bake {baked_error:.4}, the probe {worst:.4} texels");
+            assert!(
+                worst <= baked_error + PROBE_ACCURACY_TEXELS,
+                "{scene}: the probe measures {worst} on the final triangles, the bake {baked_error}"
+            );
+        }
     }
 }
