@@ -19,9 +19,9 @@
 //! viewer shows there); a triangle's largest added error bounds the added error inside it, the
 //! barycentric mix of its vertices'. The bake's own error (its extras) plus that is the error
 //! after quantizing; a mesh for which it would pass the tolerance keeps its float data. Where
-//! the run measured the added error with the bake's own probe on the dequantized values
-//! ([`quantized_frames`], [`super::super::ExportScene::quantization_measured`]), that figure is
-//! taken instead of this first-order one.
+//! the run measured the error with the bake's own probe on the dequantized values, sample by
+//! sample ([`quantized_frames`], [`super::super::ExportScene::quantization_measured`]), those
+//! figures are taken instead of these first-order ones.
 
 use glam::{DMat2, DVec2, DVec3};
 
