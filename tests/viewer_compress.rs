@@ -173,7 +173,7 @@ fn quantized_bakes_decode_to_the_float_bake_and_stay_within_the_tolerance() {
             "{name}: SHORT"
         );
         let step = s / 32767.0;
-        let fp = read_accessor(&fj, &fb, fprim["attributes"]["POSITION"].as_u64().unwrap());
+        let fp = read_accessor(fj, fb, fprim["attributes"]["POSITION"].as_u64().unwrap());
         let qp = read_accessor(&qj, &qb, pos);
         assert_eq!(fp.len(), qp.len(), "{name}");
         for (f, q) in fp.iter().zip(&qp) {
@@ -186,7 +186,7 @@ fn quantized_bakes_decode_to_the_float_bake_and_stay_within_the_tolerance() {
             }
         }
         if let Some(uv) = fprim["attributes"]["TEXCOORD_0"].as_u64() {
-            let fu = read_accessor(&fj, &fb, uv);
+            let fu = read_accessor(fj, fb, uv);
             let qu = read_accessor(
                 &qj,
                 &qb,
