@@ -913,6 +913,7 @@ pub fn build_export_for(scene: &Scene, options: &BakeOptions) -> Result<ExportSc
 /// by metres (4 m at 1e8 m), at the origin by about 1e-7 of its distance.
 fn checked_poses(scene: &Scene) -> Result<Vec<Pose>, BakeError> {
     scene.check_frames()?;
+    written::check_moving_coordinates(scene)?;
     Ok((0..scene.output.frames)
         .into_par_iter()
         .map(|f| {

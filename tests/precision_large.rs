@@ -36,6 +36,31 @@ fn moved(d: f64) -> String {
         .join("\n")
 }
 
+/// `scenes/sphere.toml` with every placing coordinate's x moved by `speed * t` (the whole scene
+/// travels along x), baked over `frames` frames at 1 fps.
+fn travelling(speed: f64, frames: u32) -> String {
+    let moved = SPHERE
+        .lines()
+        .map(|l| {
+            let keys = ["position = [", "target = [", "center = [", "light = ["];
+            match keys.iter().find(|k| l.starts_with(*k)) {
+                Some(k) => {
+                    let v: Vec<&str> = l[k.len()..l.len() - 1].split(',').collect();
+                    format!(
+                        "{k}\"{} + {speed:e}*t\", {}, {}]",
+                        v[0].trim(),
+                        v[1].trim(),
+                        v[2].trim()
+                    )
+                }
+                None => l.to_owned(),
+            }
+        })
+        .collect::<Vec<_>>()
+        .join("\n");
+    format!("[output]\nframes = {frames}\nfps = 1\n{moved}")
+}
+
 /// glTF (Y up) to slidecast's world (Z up).
 fn world(p: [f64; 3]) -> DVec3 {
     DVec3::new(p[0], -p[2], p[1])
@@ -329,5 +354,51 @@ fn the_quantized_sphere_measured_on_the_file_is_the_reported_error() {
     assert!(
         reported <= 0.5 && measured <= 0.5 + accuracy,
         "{reported} {measured}"
+    );
+}
+
+/// The scene travels 1e13 m along x between its two frames (each frame's flipbook node is
+/// written around its own centre, but the lamp, slide and eye that far out are placed by f64
+/// steps of a few millimetres and the bake's own refinement falls short): written, the error is
+/// over the tolerance even after the tighter bake, so it is refused as bad input (exit 2) naming
+/// the key that puts the scene there, in the frame where it is farthest, before any file is
+/// written. Travelling 1e16 m (past the 1e15 m bound a constant coordinate has at load) is
+/// refused before the bake, naming the key and the frame; 1 m is baked.
+#[test]
+fn a_scene_that_travels_too_far_is_refused_naming_its_key() {
+    let dir = common::Dir::new();
+    let glb = dir.join("travels.glb");
+    let run = |name: &str, speed: f64| {
+        let scene = dir.write(name, travelling(speed, 2));
+        let started = std::time::Instant::now();
+        let out = common::slidecast(["bake", scene.to_str().unwrap(), "-o", glb.to_str().unwrap()]);
+        (out, started.elapsed())
+    };
+    let (out, _) = run("travels.toml", 1e13);
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "{err}");
+    assert!(
+        err.contains("float32") && err.contains("projection:lamp:ball is wrong there"),
+        "{err}"
+    );
+    // the key (with its line) farthest from the origin in the farthest frame: the eye, 1e13 + 15
+    assert!(
+        err.contains("travels.toml:7: `eye.position`") && err.contains("1.000e13 m"),
+        "{err}"
+    );
+    assert!(!glb.exists(), "a refused bake wrote {}", glb.display());
+    let (out, took) = run("beyond.toml", 1e16);
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "{err}");
+    assert!(
+        err.contains("beyond.toml:7: `eye.position[0]`") && err.contains("at frame 1"),
+        "{err}"
+    );
+    assert!(took.as_secs_f64() < 5.0, "refused after {took:?}");
+    let (out, _) = run("near.toml", 1.0);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
     );
 }

@@ -42,6 +42,7 @@ use crate::bake::reflection::reflect;
 use crate::export::{
     ExportError, ExportMesh, quantized_frames, texture_stretch, written_frames, written_point,
 };
+use crate::scene::check::MAX_COORDINATE;
 use crate::scene::{ProjectionMethod, Scene, SceneError, SurfaceKind, Vector};
 
 /// What writing `f32` does to an item's texture error, texels.
@@ -346,9 +347,8 @@ fn probe(
     }
 }
 
-/// The scene's placing key farthest from the origin at frame 0 (eye, slides, lamps, surfaces):
-/// its key, line and distance in metres.
-fn farthest_key(scene: &Scene) -> Option<(String, usize, f64)> {
+/// The scene's placing keys (eye, slides, lamps, surfaces and their translations).
+fn placing_keys(scene: &Scene) -> Vec<&Vector> {
     let mut keys: Vec<&Vector> = Vec::new();
     keys.extend(scene.eye.position.iter());
     keys.extend(scene.eye.target.iter());
@@ -364,13 +364,63 @@ fn farthest_key(scene: &Scene) -> Option<(String, usize, f64)> {
             _ => None,
         });
     }
-    keys.into_iter()
+    keys
+}
+
+/// The times of the scene's frames, `i / fps`.
+fn frame_times(scene: &Scene) -> Vec<f64> {
+    (0..scene.output.frames.max(1))
+        .map(|i| f64::from(i) / scene.output.fps)
+        .collect()
+}
+
+/// The scene's placing key farthest from the origin in any frame (eye, slides, lamps,
+/// surfaces): its key, line and distance in metres.
+fn farthest_key(scene: &Scene) -> Option<(String, usize, f64)> {
+    let times = frame_times(scene);
+    placing_keys(scene)
+        .into_iter()
         .map(|v| {
-            let p = DVec3::from_array(v.xyz.each_ref().map(|s| s.expr.eval(&[0.0])));
-            (v.key.clone(), v.line, p.abs().max_element())
+            let far = times.iter().fold(0.0_f64, |far, &t| {
+                let p = DVec3::from_array(v.xyz.each_ref().map(|s| s.expr.eval(&[t])));
+                far.max(p.abs().max_element())
+            });
+            (v.key.clone(), v.line, far)
         })
         .filter(|k| k.2.is_finite())
         .max_by(|a, b| a.2.total_cmp(&b.2))
+}
+
+/// Bad input when a placing coordinate that moves (an expression of `t`) is not finite or passes
+/// [`MAX_COORDINATE`] in some frame, as a constant one is refused at load: the component's key
+/// and line, the frame and the value. Checked before the poses are built (a pose that far out
+/// would make the bake run without bound).
+pub(super) fn check_moving_coordinates(scene: &Scene) -> Result<(), SceneError> {
+    let times = frame_times(scene);
+    for v in placing_keys(scene) {
+        for c in &v.xyz {
+            if c.expr.is_constant() {
+                // checked at load
+                continue;
+            }
+            for (i, &t) in times.iter().enumerate() {
+                let x = c.expr.eval(&[t]);
+                if !(x.abs() <= MAX_COORDINATE) {
+                    return Err(SceneError::Invalid {
+                        path: scene.path.clone(),
+                        line: c.line,
+                        key: c.key.clone(),
+                        message: format!(
+                            "is {x:e} at frame {i} (t = {t} s); expected a coordinate within \
+                             +-{MAX_COORDINATE:e} m in every frame (squares and products of \
+                             larger ones overflow, and float32 cannot place anything there)"
+                        ),
+                    });
+                }
+            }
+        }
+    }
+    Ok(())
 }
 
 /// Bad input when the bake's own error `baked` plus what writing measurably added passes

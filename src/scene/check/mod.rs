@@ -19,6 +19,7 @@ mod surface;
 mod tables;
 mod texture;
 pub use texture::TEXTURE_BYTES_PER_TEXEL;
+pub use values::MAX_COORDINATE;
 mod values;
 
 use std::path::{Path, PathBuf};
