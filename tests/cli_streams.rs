@@ -31,13 +31,17 @@ fn bake_reports_on_stdout_and_json_alone_there() {
     assert!(o.status.success(), "{err}");
     assert!(err.is_empty(), "stderr: {err}");
     let lines: Vec<&str> = out.lines().collect();
-    assert_eq!(lines.len(), 2, "{out}");
+    assert_eq!(lines.len(), 3, "{out}");
     assert!(
         lines[0].starts_with("projection:lamp:sheet: ") && lines[0].contains("texture error max"),
         "{out}"
     );
     assert!(
-        lines[1].starts_with("wrote ") && lines[1].contains("out.glb"),
+        lines[1].starts_with("projection:lamp:sheet: as written (f32): "),
+        "{out}"
+    );
+    assert!(
+        lines[2].starts_with("wrote ") && lines[2].contains("out.glb"),
         "{out}"
     );
 
