@@ -199,14 +199,16 @@ fn texels(inputs: &ClipInputs<'_>, f: usize) -> DVec2 {
     }
 }
 
-/// Whether the probe of frame `f` looks from an eye that writing moves (a reflection's or an
-/// illusion's, whose exact UVs depend on it; see the module doc).
-fn eye_moves(inputs: &ClipInputs<'_>, f: usize) -> bool {
+/// Whether every triangle of frame `f` is probed, none bounded: a reflection's frame whose eye
+/// writing moves (its exact UVs depend on it; see the module doc), and an illusion cloud, off
+/// the surface, for which the bound does not hold (`written/tests.rs`: corners moved by 1 mm
+/// change the cloud probe's figure by up to 17 times the bound).
+fn probe_all(inputs: &ClipInputs<'_>, f: usize) -> bool {
     let moved = |e: DVec3| written_point(e).is_none_or(|w| w != e);
     match inputs {
         ClipInputs::Projection(_) => false,
         ClipInputs::Reflection(inp) => moved(inp[f.min(inp.len() - 1)].eye),
-        ClipInputs::Illusion(inp) => moved(inp[f.min(inp.len() - 1)].projection.eye),
+        ClipInputs::Illusion(_) => true,
     }
 }
 
@@ -235,7 +237,7 @@ fn frame_error(
         })
         .collect();
     let mut result = WrittenError::default();
-    let (texels, eye_moves) = (texels(inputs, f), eye_moves(inputs, f));
+    let (texels, probe_all) = (texels(inputs, f), probe_all(inputs, f));
     let (mut before, mut after) = ([0.0; 7], [0.0; 7]);
     let kept = triangles
         .iter()
@@ -245,7 +247,7 @@ fn frame_error(
         let v1 = t.map(|i| &written[i as usize]);
         result.samples += 7;
         let bound = rounding_bound(v0, v1, texels);
-        if !eye_moves && bound <= PROBE_ACCURACY_TEXELS {
+        if !probe_all && bound <= PROBE_ACCURACY_TEXELS {
             result.skipped += 1;
             result.bound = result.bound.max(bound);
             continue;
