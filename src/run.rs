@@ -13,6 +13,8 @@
 mod texture;
 mod written;
 
+use written::{Again, Pass};
+
 pub use written::{ROUNDING_BOUND_SAFETY, WrittenError, rounding_bound};
 
 use std::path::{Path, PathBuf};
@@ -478,17 +480,8 @@ impl ItemSink<'_> {
             Compress::Quantize | Compress::Meshopt
         ) {
             let q = written::measure_quantized(inputs, baked, &encoded.meshes, &ranges)?;
-            let worst = q.iter().map(|m| m.2).fold(0.0, f64::max);
-            if worst > tolerance {
-                let added = q.iter().map(|m| m.1).fold(0.0, f64::max);
-                let tighter = tolerance - 1.25 * added;
-                match pass {
-                    Pass::First if tighter >= 0.5 * tolerance => {
-                        return Ok(Some(Again::Quantize(tighter)));
-                    }
-                    Pass::Quantize => return Ok(Some(Again::Quantize(tolerance))),
-                    _ => {}
-                }
+            if let Some(again) = written::quantize_again(&q, tolerance, pass) {
+                return Ok(Some(again));
             }
             self.export.quantization_measured.extend(q);
         }
@@ -519,26 +512,6 @@ impl ItemSink<'_> {
         });
         Ok(None)
     }
-}
-
-/// Which bake of an item [`ItemSink::add`] is given.
-#[derive(Clone, Copy, Debug, PartialEq)]
-enum Pass {
-    /// The first, at the scene's tolerance: it may ask for a tighter one ([`Again`]).
-    First,
-    /// A tighter one that quantization asked for: written only where its quantized error fits.
-    Quantize,
-    /// Written as it is (`f32` where quantizing it would not fit).
-    Last,
-}
-
-/// Why [`ItemSink::add`] wrote nothing, with the tolerance to bake the item again at.
-#[derive(Clone, Copy, Debug, PartialEq)]
-enum Again {
-    /// Writing `f32` took the error past the tolerance.
-    F32(f64),
-    /// Quantizing took the error past the tolerance.
-    Quantize(f64),
 }
 
 /// The bake inputs of one item's frames, one per frame baked: what differs between the kinds.

@@ -425,6 +425,48 @@ pub(super) fn check_moving_coordinates(scene: &Scene) -> Result<(), SceneError> 
     Ok(())
 }
 
+/// Which bake of an item `ItemSink::add` is given.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub(super) enum Pass {
+    /// The first, at the scene's tolerance: it may ask for a tighter one ([`Again`]).
+    First,
+    /// A tighter one that quantization asked for: written only where its quantized error fits.
+    Quantize,
+    /// Written as it is (`f32` where quantizing it would not fit).
+    Last,
+}
+
+/// Why `ItemSink::add` wrote nothing, with the tolerance to bake the item again at.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub(super) enum Again {
+    /// Writing `f32` took the error past the tolerance.
+    F32(f64),
+    /// Quantizing took the error past the tolerance.
+    Quantize(f64),
+}
+
+/// Whether the item whose meshes quantizing measured `q` ([`measure_quantized`]) must be baked
+/// again (or, on a [`Pass::Quantize`] bake, the first bake written instead): where the error
+/// after quantizing passes `tolerance`, on the first bake, at the tolerance less 1.25 times the
+/// largest increase quantizing gave a sample (if that is at least half the tolerance).
+pub(super) fn quantize_again(
+    q: &[(String, f64, f64)],
+    tolerance: f64,
+    pass: Pass,
+) -> Option<Again> {
+    let worst = q.iter().map(|m| m.2).fold(0.0, f64::max);
+    if worst <= tolerance {
+        return None;
+    }
+    let added = q.iter().map(|m| m.1).fold(0.0, f64::max);
+    let tighter = tolerance - 1.25 * added;
+    match pass {
+        Pass::First if tighter >= 0.5 * tolerance => Some(Again::Quantize(tighter)),
+        Pass::Quantize => Some(Again::Quantize(tolerance)),
+        _ => None,
+    }
+}
+
 /// Bad input when the bake's own error `baked` plus what writing measurably added passes
 /// `tolerance`, or when most samples as written find no true point: `f32` cannot hold item
 /// `node` this far out (the caller has already baked it again to a tighter tolerance where
