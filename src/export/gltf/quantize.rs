@@ -19,9 +19,9 @@
 //! viewer shows there); a triangle's largest added error bounds the added error inside it, the
 //! barycentric mix of its vertices'. The bake's own error (its extras) plus that is the error
 //! after quantizing; a mesh for which it would pass the tolerance keeps its float data. Where
-//! the run measured the added error with the bake's own probe on the dequantized values
-//! ([`quantized_frames`], [`super::super::ExportScene::quantization_measured`]), that figure is
-//! taken instead of this first-order one.
+//! the run measured the error with the bake's own probe on the dequantized values, sample by
+//! sample ([`quantized_frames`], [`super::super::ExportScene::quantization_measured`]), those
+//! figures are taken instead of these first-order ones.
 
 use glam::{DMat2, DVec2, DVec3};
 
@@ -51,13 +51,14 @@ pub(super) struct Quantized {
 }
 
 /// Quantizes mesh `p` unless that would take its texture error past `tolerance`; says what it
-/// measured either way. `measured`: the added error as the bake's probe measured it on the
-/// dequantized values (run's figure), taken instead of the first-order one.
+/// measured either way. `measured`: the added error and the error after quantizing as the
+/// bake's probe measured them on the dequantized values, sample by sample (run's figures),
+/// taken instead of the first-order ones.
 pub(super) fn quantize(
     p: &Prepared<'_>,
     scene: &ExportScene,
     tolerance: f64,
-    measured: Option<f64>,
+    measured: Option<(f64, f64)>,
 ) -> (Option<Quantized>, QuantizedMesh) {
     let (translation, scale) = frame_box(p);
     let q = encode(p, translation, scale);
@@ -68,11 +69,12 @@ pub(super) fn quantize(
         }
         ExportMaterial::Plain { .. } => None,
     };
-    let added = texels.map(|t| measured.unwrap_or_else(|| added_error(p, &q, t)));
+    let added = texels.map(|t| measured.map_or_else(|| added_error(p, &q, t), |m| m.0));
     let baked = baked_error(p);
-    let error = match (baked, added) {
-        (Some(b), Some(a)) => Some(b + a),
-        (None, Some(a)) => Some(a),
+    let error = match (measured, baked, added) {
+        (Some(m), _, Some(_)) => Some(m.1),
+        (None, Some(b), Some(a)) => Some(b + a),
+        (_, None, Some(a)) => Some(a),
         _ => None,
     };
     let kept = error.is_none_or(|e| e <= tolerance);
@@ -268,7 +270,7 @@ fn added_error(p: &Prepared<'_>, q: &Quantized, texels: DVec2) -> f64 {
 /// The largest stretch (texels per metre) of the affine map that takes triangle `p` to its UVs
 /// `uv` scaled by `texels`: the operator norm of `J` with `J e_k = du_k` on the edges
 /// `e_k = p_k - p_0`, `du_k = (uv_k - uv_0) * texels`; 0 for a triangle without area.
-pub(super) fn texture_stretch(p: [DVec3; 3], uv: [DVec2; 3], texels: DVec2) -> f64 {
+pub fn texture_stretch(p: [DVec3; 3], uv: [DVec2; 3], texels: DVec2) -> f64 {
     let (e1, e2) = (p[1] - p[0], p[2] - p[0]);
     let g = DMat2::from_cols_array(&[e1.dot(e1), e1.dot(e2), e1.dot(e2), e2.dot(e2)]);
     let det = g.determinant();
