@@ -459,7 +459,14 @@ impl ItemSink<'_> {
         (pass, baked_at): (Pass, f64),
     ) -> Result<Option<Again>, BakeError> {
         let (kind, node) = (item.kind().name(), item.node_name());
-        let mut stats = clip_stats(baked);
+        let mut stats = BakeStats::over_clip(baked);
+        if let Some(o) = stats.over_budget {
+            let (held, projected) = (o.triangles, o.projected_bytes());
+            return Err(crate::scene::budget::refinement_refusal(
+                self.scene, node, held, projected, o.budget,
+            )
+            .into());
+        }
         let frames: Vec<ExportMesh> = baked
             .iter()
             .map(|m| baked_mesh(kind, node, m, item.slide(), &stats))
@@ -581,29 +588,6 @@ fn timed<T>(compute: &mut Duration, bake: impl FnOnce() -> T) -> T {
     let out = bake();
     *compute += started.elapsed();
     out
-}
-
-/// Stats over a clip: the worst frame's error, the sums of the counts. The slide method's frames
-/// share one refinement, whose ray count each frame already holds in full; the surface method's
-/// frames are baked one by one, so their rays add up.
-fn clip_stats(frames: &[BakedMesh]) -> BakeStats {
-    let mut s = frames[0].stats.clone();
-    let independent = matches!(s.method, "surface" | "reflection");
-    for f in &frames[1..] {
-        if independent {
-            s.rays += f.stats.rays;
-            s.single_hit_frames += f.stats.single_hit_frames;
-            s.rounds = s.rounds.max(f.stats.rounds);
-        }
-        s.error_max = s.error_max.max(f.stats.error_max);
-        s.error_p99 = s.error_p99.max(f.stats.error_p99);
-        s.triangles = s.triangles.max(f.stats.triangles);
-        s.unconverged = s.unconverged.max(f.stats.unconverged);
-        s.missed_rays += f.stats.missed_rays;
-        s.error_fallbacks += f.stats.error_fallbacks;
-        s.p3p_fallbacks += f.stats.p3p_fallbacks;
-    }
-    s
 }
 
 /// Builds the document for a scene's poses (one pose: a still; more: an animation); `file` is

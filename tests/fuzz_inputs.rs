@@ -7,14 +7,16 @@
 //! The time is bounded: `FUZZ_CASES` cases per target (default 160; `PROPTEST_CASES` is not
 //! read), each input at most a few kilobytes. proptest keeps a failing input's seed in
 //! `tests/fuzz_inputs.proptest-regressions`, which is part of the corpus (commit it with the
-//! fix). Run longer with `FUZZ_CASES=20000 cargo test --release --test fuzz_inputs`.
+//! fix). The cases are drawn from a fixed seed, so a run is repeatable and CI does not fail by
+//! chance; `FUZZ_SEED=N` draws another set. Run longer with
+//! `FUZZ_CASES=20000 FUZZ_SEED=7 cargo test --release --test fuzz_inputs`.
 
 mod common;
 
 use std::path::{Path, PathBuf};
 
 use proptest::prelude::*;
-use proptest::test_runner::{Config, FileFailurePersistence};
+use proptest::test_runner::{Config, FileFailurePersistence, RngSeed};
 
 use slidecast::scene::image::load_image;
 use slidecast::scene::parse_scene;
@@ -30,6 +32,12 @@ fn config() -> Config {
         .unwrap_or(160);
     Config {
         cases,
+        rng_seed: RngSeed::Fixed(
+            std::env::var("FUZZ_SEED")
+                .ok()
+                .and_then(|c| c.parse().ok())
+                .unwrap_or(0x5eed_2026),
+        ),
         failure_persistence: Some(Box::new(FileFailurePersistence::Direct(
             "tests/fuzz_inputs.proptest-regressions",
         ))),

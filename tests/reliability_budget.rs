@@ -90,3 +90,21 @@ fn the_budget_flag_applies_to_every_command_and_a_small_scene_fits_the_default()
         assert_eq!(code, Some(2), "--max-memory {bad}: {stderr}");
     }
 }
+
+#[test]
+fn a_tolerance_refinement_cannot_reach_within_the_budget_is_exit_2_naming_it() {
+    // A tolerance of 1e-9 texels: every triangle of the sheet would be split down to the
+    // smallest edge refinement splits, far more triangles than fit a 64 MB budget.
+    let tight = scene("[8, 8]", 4).replace("frames = 4\n", "frames = 4\ntolerance = 1e-9\n");
+    let (code, stderr, _) = run(&tight, &["bake", "scene.toml", "--max-memory", "64M"]);
+    assert_eq!(code, Some(2), "{stderr}");
+    assert!(
+        stderr.contains("scene.toml:4") && stderr.contains("output.tolerance"),
+        "names the key and its line: {stderr}"
+    );
+    assert!(stderr.contains("expected a larger tolerance"), "{stderr}");
+    // The same sheet at the default tolerance fits that budget: the stop is for the tolerance.
+    let plain = scene("[8, 8]", 4);
+    let (code, stderr, _) = run(&plain, &["bake", "scene.toml", "--max-memory", "64M"]);
+    assert_eq!(code, Some(0), "{stderr}");
+}

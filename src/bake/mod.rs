@@ -70,9 +70,36 @@ pub struct BakeStats {
     /// Illusion triangles (summed over a clip's frames) placed by the fallback because P3P had
     /// no solution (see [`illusion`]).
     pub p3p_fallbacks: u64,
+    /// Set when refinement stopped because reaching the tolerance would need more memory than
+    /// the budget ([`refine::OverBudget`]); the run refuses such a bake as bad input.
+    pub over_budget: Option<refine::OverBudget>,
 }
 
 impl BakeStats {
+    /// Stats over a clip: the worst frame's error, the sums of the counts. The slide method's
+    /// frames share one refinement, whose ray count each frame already holds in full; the
+    /// surface method's frames are baked one by one, so their rays add up.
+    pub fn over_clip(frames: &[BakedMesh]) -> BakeStats {
+        let mut s = frames[0].stats.clone();
+        let independent = matches!(s.method, "surface" | "reflection");
+        for f in &frames[1..] {
+            if independent {
+                s.rays += f.stats.rays;
+                s.single_hit_frames += f.stats.single_hit_frames;
+                s.rounds = s.rounds.max(f.stats.rounds);
+            }
+            s.error_max = s.error_max.max(f.stats.error_max);
+            s.error_p99 = s.error_p99.max(f.stats.error_p99);
+            s.triangles = s.triangles.max(f.stats.triangles);
+            s.unconverged = s.unconverged.max(f.stats.unconverged);
+            s.missed_rays += f.stats.missed_rays;
+            s.error_fallbacks += f.stats.error_fallbacks;
+            s.p3p_fallbacks += f.stats.p3p_fallbacks;
+            s.over_budget = s.over_budget.or(f.stats.over_budget);
+        }
+        s
+    }
+
     /// Why refinement left triangles above the tolerance, when it did: the limit it stopped at
     /// ([`refine::RefineLimits::DEFAULT`]: its rounds, its working triangles, or the smallest
     /// edge it splits). `None` when every triangle converged.

@@ -25,7 +25,15 @@
 //! 3. **the stop test**: refinement stops when it is off, when [`RefineLimits::max_rounds`]
 //!    rounds have run, when the mesh has [`RefineLimits::max_triangles`] working triangles or
 //!    more, or when no triangle is marked. The triangles still above the tolerance then are
-//!    counted in [`BakeStats::unconverged`];
+//!    counted in [`BakeStats::unconverged`]. It also stops, setting [`BakeStats::over_budget`],
+//!    when the tolerance cannot be reached within the memory budget
+//!    ([`crate::scene::budget::max_memory`]): when the round's working triangles already need
+//!    more than the budget ([`Refinable::bytes_per_triangle`] each), or when the triangles the
+//!    round's errors project ([`Refinable::growth`]: an error `e` above the tolerance `tol`
+//!    falls as the square of the edge length, so a triangle becomes about `e / tol` triangles,
+//!    at most as many as fit at the smallest edge refinement splits) would need more than
+//!    [`GROWTH_MARGIN`] times the budget. So a tolerance that refinement could only meet with
+//!    unbounded memory is refused in the first round, not after minutes of growth;
 //! 4. otherwise the marked triangles' [`closure`] is taken, its edges sorted (so midpoints are
 //!    numbered in edge order, whatever the hash order), their midpoints added
 //!    ([`Refinable::add_midpoints`]) and the mesh [`split`].
@@ -46,6 +54,37 @@ use rustc_hash::{FxHashMap as HashMap, FxHashSet as HashSet};
 
 use super::BakeStats;
 use crate::progress::Progress;
+
+/// Refinement stops (over budget) when the triangles its errors project would need more than
+/// this many times the memory budget: the projection ([`Refinable::growth`]) is an estimate,
+/// so only a clear excess refuses; the working triangles themselves never pass the budget.
+pub const GROWTH_MARGIN: f64 = 2.0;
+
+/// Bytes a working triangle costs per frame it is measured in, with what the bake and the run
+/// then make of it (its share of its vertices' ray hits, its samples' errors, the frame's
+/// written mesh, the encoders' copies): measured on the 120-frame demo at tolerance 0.05, whose
+/// peak of 6.2 GB for 247 811 triangles is 208 bytes per triangle and frame.
+pub const WORKING_TRIANGLE_FRAME_BYTES: u64 = 200;
+
+/// Why refinement stopped short of the tolerance for memory ([`BakeStats::over_budget`]).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct OverBudget {
+    /// Working triangles when it stopped.
+    pub triangles: usize,
+    /// The triangles the round's errors project for the tolerance.
+    pub projected: f64,
+    /// Bytes per working triangle ([`Refinable::bytes_per_triangle`]).
+    pub bytes_per_triangle: u64,
+    /// The memory budget, bytes.
+    pub budget: u64,
+}
+
+impl OverBudget {
+    /// The bytes the projected triangles would need.
+    pub fn projected_bytes(&self) -> f64 {
+        self.projected * self.bytes_per_triangle as f64
+    }
+}
 
 /// What stops refinement, and the sizes below which the bakes stop splitting. The defaults
 /// ([`RefineLimits::DEFAULT`]) are those every bake uses.
@@ -120,6 +159,19 @@ pub trait Refinable: Sync {
     /// Whether a measured triangle is to be split this round.
     fn marked(&self, t: [u32; 3], measured: &Self::Measured) -> bool;
 
+    /// About how many triangles measured triangle `t` becomes once refined to the tolerance
+    /// (see the module docs' stop test); 1 by default (no projection).
+    fn growth(&self, t: [u32; 3], measured: &Self::Measured) -> f64 {
+        let _ = (t, measured);
+        1.0
+    }
+
+    /// Bytes one working triangle holds, with its results, at least
+    /// ([`WORKING_TRIANGLE_FRAME_BYTES`] for one frame by default).
+    fn bytes_per_triangle(&self) -> u64 {
+        WORKING_TRIANGLE_FRAME_BYTES
+    }
+
     /// Adds the midpoints of `edges` (sorted) as new working vertices, returning their indices
     /// in the same order. `triangles` and `roots` are the round's mesh, before the split.
     fn add_midpoints(
@@ -176,7 +228,13 @@ pub fn refine<W: Refinable>(
             .zip(&measured)
             .map(|(t, m)| work.marked(*t, measured_now(m)))
             .collect();
-        if !may_split || !marked.iter().any(|m| *m) {
+        let over = (may_split && marked.iter().any(|m| *m))
+            .then(|| over_budget(&*work, &tris, &measured))
+            .flatten();
+        if over.is_some() {
+            stats.over_budget = over;
+        }
+        if !may_split || !marked.iter().any(|m| *m) || over.is_some() {
             stats.unconverged = measured
                 .iter()
                 .filter(|m| work.above_tolerance(measured_now(m)))
@@ -217,6 +275,30 @@ pub fn refine<W: Refinable>(
             .collect();
         tris = next;
     }
+}
+
+/// The stop for memory (module docs): `Some` when the round's triangles, or those their errors
+/// project, would not fit the memory budget.
+fn over_budget<W: Refinable>(
+    work: &W,
+    tris: &[[u32; 3]],
+    measured: &[Option<W::Measured>],
+) -> Option<OverBudget> {
+    let budget = crate::scene::budget::max_memory();
+    let bytes_per_triangle = work.bytes_per_triangle().max(1);
+    let projected: f64 = tris
+        .iter()
+        .zip(measured)
+        .map(|(t, m)| work.growth(*t, measured_now(m)).max(1.0))
+        .sum();
+    let held = tris.len() as f64 * bytes_per_triangle as f64;
+    let over = OverBudget {
+        triangles: tris.len(),
+        projected,
+        bytes_per_triangle,
+        budget,
+    };
+    (held > budget as f64 || over.projected_bytes() > GROWTH_MARGIN * budget as f64).then_some(over)
 }
 
 /// A result [`measure_new`] has filled in.

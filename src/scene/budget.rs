@@ -19,7 +19,9 @@
 //!
 //! What refinement adds is bounded by its own limits (`bake::refine::RefineLimits`: 24 rounds,
 //! 4 000 000 working triangles per item and frame; what is still above the tolerance then is
-//! reported as unconverged), not estimated here.
+//! reported as unconverged), and by this budget as refinement goes: `bake::refine` stops where
+//! the triangles its errors project for the tolerance would not fit, and the run refuses the
+//! bake ([`refinement_refusal`], naming `output.tolerance`).
 //!
 //! **The budget** ([`max_memory`]) is [`DEFAULT_BUDGET_FRACTION`] of the machine's memory
 //! (`MemTotal` of `/proc/meminfo`; [`FALLBACK_MEMORY`] where that cannot be read), or what
@@ -57,6 +59,40 @@ pub const PNG_TEXELS_PER_BYTE: u64 = 4;
 /// A texture frame's PNG is held twice until the bake is written: as the document's image and
 /// in the written buffer.
 pub const PNG_COPIES: u64 = 2;
+
+/// The refusal of a bake whose refinement stopped because reaching `output.tolerance` would
+/// need more memory than the budget (`bake::refine`'s stop for memory): `held` working
+/// triangles when it stopped, `projected` the bytes the round's errors project.
+pub fn refinement_refusal(
+    scene: &Scene,
+    node: &str,
+    held: usize,
+    projected: f64,
+    budget: u64,
+) -> SceneError {
+    SceneError::Invalid {
+        path: scene.path.clone(),
+        line: scene.output.tolerance_line,
+        key: "output.tolerance".into(),
+        message: format!(
+            "is {} texels: refining {node} to it would need about {} ({held} working \
+             triangles so far), above the budget of {} ({}); expected a larger tolerance",
+            scene.output.tolerance,
+            human_bytes(projected.min(u64::MAX as f64) as u64),
+            human_bytes(budget),
+            budget_source()
+        ),
+    }
+}
+
+/// Where the budget comes from, for messages.
+fn budget_source() -> &'static str {
+    if MAX_MEMORY.load(Ordering::Relaxed) == 0 {
+        "half the machine's memory; --max-memory sets another"
+    } else {
+        "set by --max-memory"
+    }
+}
 
 /// The budget set by [`set_max_memory`]; 0 while none was set.
 static MAX_MEMORY: AtomicU64 = AtomicU64::new(0);
@@ -321,11 +357,7 @@ impl Scene {
                 human_bytes(total),
                 listed.join(", "),
                 human_bytes(budget),
-                if MAX_MEMORY.load(Ordering::Relaxed) == 0 {
-                    "half the machine's memory; --max-memory sets another"
-                } else {
-                    "set by --max-memory"
-                }
+                budget_source()
             ),
         })
     }

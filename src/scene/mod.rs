@@ -68,6 +68,8 @@ pub struct Output {
     pub fps: f64,
     /// Largest texture error to aim for, in texels of the slide image.
     pub tolerance: f64,
+    /// The line of `output.tolerance` (0: not set).
+    pub tolerance_line: usize,
     /// Also write the untextured screen and mirror surfaces.
     pub surfaces: bool,
     /// Write the projectors' spot lights `projector:<name>` (KHR_lights_punctual).

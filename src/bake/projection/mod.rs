@@ -18,7 +18,7 @@ use glam::{DVec2, DVec3};
 use rayon::prelude::*;
 
 use super::error::ErrorProbe;
-use super::refine::{EdgeKey, Refinable, RefineLimits, refine};
+use super::refine::{EdgeKey, Refinable, RefineLimits, WORKING_TRIANGLE_FRAME_BYTES, refine};
 use super::{BakeStats, BakedMesh};
 use crate::geom::SlideFrame;
 use crate::scene::ProjectionMethod;
@@ -332,6 +332,22 @@ impl<W: Working, F: Fn(DVec3) -> Option<DVec2> + Sync> Refinable for Probing<'_,
 
     fn above_tolerance(&self, p: &Probed) -> bool {
         p.max_error > self.tolerance
+    }
+
+    /// An error `e` above the tolerance falls as the square of the edge, so the triangle
+    /// becomes about `e / tolerance` triangles; at most as many as fit at the smallest edge
+    /// refinement splits.
+    fn growth(&self, t: [u32; 3], p: &Probed) -> f64 {
+        if !self.above_tolerance(p) {
+            return 1.0;
+        }
+        let cells = self.longest_edge_length(t) / self.limits.min_edge_texels;
+        (p.max_error / self.tolerance).min(cells * cells).max(1.0)
+    }
+
+    /// Every frame's share of the working triangle ([`WORKING_TRIANGLE_FRAME_BYTES`]).
+    fn bytes_per_triangle(&self) -> u64 {
+        WORKING_TRIANGLE_FRAME_BYTES * self.probes.len().max(1) as u64
     }
 
     fn marked(&self, t: [u32; 3], p: &Probed) -> bool {

@@ -52,6 +52,7 @@ impl Ctx<'_> {
             Some(n) => self.positive_constant(n, "output.tolerance")?,
             None => 0.5,
         };
+        let tolerance_line = raw.tolerance.as_ref().map_or(0, |n| self.line(n));
         let surfaces = raw.surfaces.as_ref().is_none_or(|s| *s.get_ref());
         let lights = raw.lights.as_ref().is_none_or(|s| *s.get_ref());
         let compress = self.choice(&raw.compress, "output.compress", &Compress::NAMES)?;
@@ -62,6 +63,7 @@ impl Ctx<'_> {
             frames_line,
             fps,
             tolerance,
+            tolerance_line,
             surfaces,
             lights,
             compress,

@@ -36,6 +36,21 @@ pub(super) fn parse_error(path: &Path, detail: String) -> MeshError {
     }
 }
 
+/// The first primitive whose POSITION accessor index is past the document's accessors:
+/// `(mesh, primitive, index)`.
+fn position_past_the_accessors(json: &gltf::json::Root) -> Option<(usize, usize, usize)> {
+    let position = gltf::json::validation::Checked::Valid(gltf::json::mesh::Semantic::Positions);
+    json.meshes.iter().enumerate().find_map(|(m, mesh)| {
+        mesh.primitives
+            .iter()
+            .enumerate()
+            .find_map(|(p, primitive)| {
+                let index = primitive.attributes.get(&position)?.value();
+                (index >= json.accessors.len()).then_some((m, p, index))
+            })
+    })
+}
+
 /// Opens a `.gltf` / `.glb`, refuses the unsupported required extensions and reads its buffers.
 pub(super) fn open_gltf(path: &Path) -> Result<OpenGltf, MeshError> {
     let gltf_error = |e: gltf::Error| match e {
@@ -45,7 +60,26 @@ pub(super) fn open_gltf(path: &Path) -> Result<OpenGltf, MeshError> {
         },
         other => parse_error(path, other.to_string()),
     };
-    let gltf::Gltf { document, blob } = gltf::Gltf::open(path).map_err(gltf_error)?;
+    let bytes = std::fs::read(path).map_err(|e| MeshError::Unreadable {
+        path: path.to_path_buf(),
+        detail: e.to_string(),
+    })?;
+    let gltf::Gltf { document, blob } =
+        gltf::Gltf::from_slice_without_validation(&bytes).map_err(gltf_error)?;
+    let json = document.into_json();
+    // gltf-json 1.4's validation indexes the accessors by a primitive's POSITION without a
+    // bounds check (it panics on an index past the end): refuse that first.
+    if let Some((m, p, index)) = position_past_the_accessors(&json) {
+        return Err(parse_error(
+            path,
+            format!(
+                "meshes[{m}].primitives[{p}].attributes.POSITION is accessor {index}, but the \
+                 file has {} accessors",
+                json.accessors.len()
+            ),
+        ));
+    }
+    let document = gltf::Document::from_json(json).map_err(gltf_error)?;
     if let Some(ext) = document
         .extensions_required()
         .find(|e| UNSUPPORTED_REQUIRED.contains(e))
