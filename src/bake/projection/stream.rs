@@ -316,25 +316,9 @@ mod tests {
         use crate::bake::projection::ProjectionInput;
         use crate::geom::{Similarity, SlideFrame};
         use crate::scene::ProjectionMethod;
-        use crate::surface::mesh_io::TriangleMesh;
         use crate::surface::{IntersectMethod, MeshSurface, PosedSurface};
         use glam::DVec3;
-        let n = 50;
-        let mut m = TriangleMesh::default();
-        for j in 0..=n {
-            for i in 0..=n {
-                let (x, y) = (i as f64 / 25.0 - 1.0, j as f64 / 25.0 - 1.0);
-                m.positions
-                    .push(DVec3::new(x, y, 0.3 * (4.0 * x).sin() * (3.0 * y).cos()));
-            }
-        }
-        let v = |i: usize, j: usize| (j * (n + 1) + i) as u32;
-        for j in 0..n {
-            for i in 0..n {
-                m.triangles.push([v(i, j), v(i + 1, j), v(i + 1, j + 1)]);
-                m.triangles.push([v(i, j), v(i + 1, j + 1), v(i, j + 1)]);
-            }
-        }
+        let m = crate::bake::projection::surface_method::tests::wavy_grid(50);
         let surface =
             PosedSurface::new("wave", Box::new(MeshSurface::new(m)), Similarity::IDENTITY);
         let light = DVec3::new(-2.5, -0.5, 1.2);

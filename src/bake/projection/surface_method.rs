@@ -649,7 +649,7 @@ fn bake_driven(input: &ProjectionInput, mut work: SurfaceWork, tris: Vec<[u32; 3
 }
 
 #[cfg(test)]
-mod tests {
+pub(super) mod tests {
     use super::*;
     use crate::geom::{Similarity, SlideFrame};
     use crate::scene::ProjectionMethod;
@@ -657,7 +657,8 @@ mod tests {
     use crate::surface::{IntersectMethod, MeshSurface, PosedSurface};
 
     /// A wavy `n x n`-cell grid over `[-1, 1]^2`, high enough that a low lamp shadows it.
-    fn wavy_grid(n: usize) -> TriangleMesh {
+    /// An `n` x `n`-quad wavy grid over [-1, 1]^2 (also the stream tests' mesh).
+    pub(in crate::bake::projection) fn wavy_grid(n: usize) -> TriangleMesh {
         let mut m = TriangleMesh::default();
         for j in 0..=n {
             for i in 0..=n {

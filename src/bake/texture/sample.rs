@@ -232,20 +232,27 @@ impl<'a> TexProjector<'a> {
         // max(sqrt a, sqrt b) = sqrt(max(a, b)) exactly (sqrt is monotonic and rounded once)
         let footprint = fx.length_squared().max(fy.length_squared()).sqrt();
         let uv = DVec2::new(u, v);
+        Some(self.light_at(g, uv, footprint, filter))
+    }
+
+    /// The light of shading `g` at slide UV `uv` over `footprint` slide texels (filtered over
+    /// it unless `filter` is false; a footprint that is not finite counts as 0).
+    fn light_at(&self, g: f64, uv: DVec2, footprint: f64, filter: bool) -> Light {
         let colour = if filter {
             self.image.sample(uv, footprint)
         } else {
             self.image.sample_unfiltered(uv)
         };
-        Some(Light {
+        let footprint = if footprint.is_finite() {
+            footprint
+        } else {
+            0.0
+        };
+        Light {
             g,
             colour,
-            footprint: if footprint.is_finite() {
-                footprint
-            } else {
-                0.0
-            },
-        })
+            footprint,
+        }
     }
 
     /// The light at `hit`, or `None` where it is not lit; `filter` false samples the picture
@@ -268,19 +275,6 @@ impl<'a> TexProjector<'a> {
             .slide_step(hit.point, hit.dpdx)
             .length()
             .max(self.slide_step(hit.point, hit.dpdy).length());
-        let colour = if filter {
-            self.image.sample(uv, footprint)
-        } else {
-            self.image.sample_unfiltered(uv)
-        };
-        Some(Light {
-            g,
-            colour,
-            footprint: if footprint.is_finite() {
-                footprint
-            } else {
-                0.0
-            },
-        })
+        Some(self.light_at(g, uv, footprint, filter))
     }
 }
